@@ -1,0 +1,18 @@
+"""The virtual PDM² sensor: a physics-based forward model for testing without hardware."""
+
+from pdm2learn.simulation._air import air_absorption, sound_speed
+from pdm2learn.simulation._beam import OA_BEAM, US_BEAM, FocusedBeam
+from pdm2learn.simulation._materials import MATERIALS, Material, get_material
+from pdm2learn.simulation._sensor import VirtualSensor
+
+__all__ = [
+    "MATERIALS",
+    "OA_BEAM",
+    "US_BEAM",
+    "FocusedBeam",
+    "Material",
+    "VirtualSensor",
+    "air_absorption",
+    "get_material",
+    "sound_speed",
+]
