@@ -167,6 +167,21 @@ class VirtualSensor:
                 "band: raise fs above twice its upper band edge."
             )
 
+    def _pulse_tail(self):
+        """Time in s beyond which every band's Gaussian pulse envelope is < e^-50."""
+        bands = zip(self.band_frequencies, self.band_widths, strict=True)
+        sigma_f = min(bw * fc for fc, bw in bands) / (2 * np.sqrt(2 * np.log(2)))
+        return 10.0 / (2 * np.pi * sigma_f)
+
+    @staticmethod
+    def _check_distance(distance):
+        d = np.atleast_1d(np.asarray(distance, dtype=float))
+        if d.ndim != 1 or not np.all(np.isfinite(d)) or np.any(d <= 0):
+            raise ValueError(
+                "distance must be a 1-D array of positive distances in mm."
+            )
+        return d
+
     def _response(self, f):
         """Transmitter × transducer response: zero-phase Gaussian bands."""
         h = np.zeros_like(f)
@@ -206,7 +221,7 @@ class VirtualSensor:
             One-way times of flight in s (the US round trip is halved).
         """
         self._check()
-        d = np.asarray(distance, dtype=float)
+        d = self._check_distance(distance)
         material = get_material(material)
         c = self.sound_speed
         path = d + self.internal_path
@@ -242,13 +257,15 @@ class VirtualSensor:
             laser trigger.
         """
         self._check()
-        d = np.atleast_1d(np.asarray(distance, dtype=float))
-        if d.ndim != 1 or not np.all(np.isfinite(d)) or np.any(d <= 0):
-            raise ValueError("distance must be a 1-D array of positive distances in mm.")
+        d = self._check_distance(distance)
         material = get_material(material)
         rng = check_random_state(random_state)
         n = self.n_samples
-        n_fft = fft.next_fast_len(2 * n, real=True)  # padding keeps pulses from wrapping
+        # Padding keeps pulses from wrapping: arrivals later than the record plus
+        # one pulse tail are dropped (_target_spectrum), so a period of at least
+        # n + 2 tails leaves no circular alias inside the record.
+        tail = round(self._pulse_tail() * self.fs)
+        n_fft = fft.next_fast_len(max(2 * n, n + 2 * tail), real=True)
         f = fft.rfftfreq(n_fft, 1.0 / self.fs)
         f[0] = f[1] * 1e-6  # the beam model needs f > 0; the response is ~0 there
         response = self._response(f)
@@ -282,9 +299,14 @@ class VirtualSensor:
         oa, us = self._amplitudes(d, material)
         echo = self.face_reflection * reflection * g_us  # out to the target and back
 
+        latest = self.duration + self._pulse_tail()
+
         def arrival(amplitude, one_way_paths, delay_path):
             air = 10.0 ** (-alpha * one_way_paths * path / 20.0)
-            return amplitude * air * np.exp(-2j * np.pi * f * delay_path / c)
+            # An arrival after the record (far targets' echoes) would alias into
+            # it through the circular FFT; it leaves no trace in the record.
+            visible = delay_path / c <= latest
+            return visible * amplitude * air * np.exp(-2j * np.pi * f * delay_path / c)
 
         oa1 = arrival(oa * g_oa, 1, path + b_oa)
         us1 = arrival(us * reflection * g_us, 2, 2 * (path + b_us))

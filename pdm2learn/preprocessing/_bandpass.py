@@ -1,0 +1,130 @@
+"""Zero-phase band-pass filtering of waveforms."""
+
+import numpy as np
+from scipy import signal
+from sklearn.base import BaseEstimator, OneToOneFeatureMixin, TransformerMixin
+from sklearn.utils.validation import check_is_fitted, validate_data
+
+from pdm2learn._validation import check_fs, check_waveforms
+
+__all__ = ["BandPassFilter"]
+
+
+class BandPassFilter(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
+    """Zero-phase Butterworth band-pass filter applied to every waveform.
+
+    The filter is designed as second-order sections (numerically stable at the
+    high orders and narrow bands used here) and run forward and backward
+    (``scipy.signal.sosfiltfilt``), so it delays nothing: times of flight measured
+    after it are those of the raw waveform. The effective order is twice
+    ``order``.
+
+    Parameters
+    ----------
+    fs : float, default=10e6
+        Sampling rate of the waveforms in Hz.
+    low : float, default=300e3
+        Lower −3 dB corner in Hz (removes the reverberation tail and the slowly
+        resolved 80 kHz band, which carries little timing information).
+    high : float, default=1.2e6
+        Upper −3 dB corner in Hz; must be below ``fs / 2``.
+    order : int, default=4
+        Butterworth order of the one-way design.
+
+    Attributes
+    ----------
+    sos_ : ndarray of shape (n_sections, 6)
+        The designed second-order sections.
+    zi_ : ndarray of shape (n_sections, 2)
+        Steady-state initial conditions of the sections for a unit step.
+    n_features_in_ : int
+        Samples per waveform seen in ``fit`` (2-D input) or 1 (3-D input).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pdm2learn.preprocessing import BandPassFilter
+    >>> X = np.random.default_rng(0).normal(size=(3, 1000))
+    >>> BandPassFilter(fs=10e6).fit_transform(X).shape
+    (3, 1000)
+    """
+
+    def __init__(self, fs=10e6, low=300e3, high=1.2e6, order=4):
+        self.fs = fs
+        self.low = low
+        self.high = high
+        self.order = order
+
+    def fit(self, X, y=None):
+        """Design the filter for the sample rate ``fs``.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_waveforms, n_timepoints) or (n_waveforms, 1, n_timepoints)
+            Waveforms (only their shape is used).
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        self : BandPassFilter
+        """
+        validate_data(self, X, allow_nd=True, dtype=[np.float64, np.float32])
+        fs = check_fs(self.fs)
+        if not 0 < self.low < self.high < fs / 2:
+            raise ValueError(
+                f"Need 0 < low < high < fs/2, got low={self.low!r} Hz, "
+                f"high={self.high!r} Hz, fs/2={fs / 2:g} Hz."
+            )
+        if int(self.order) != self.order or self.order < 1:
+            raise ValueError(f"order must be a positive integer, got {self.order!r}.")
+        self.sos_ = signal.butter(
+            int(self.order), [self.low, self.high], btype="bandpass", fs=fs, output="sos"
+        )
+        # Steady-state initial conditions, solved once here rather than per call.
+        self.zi_ = signal.sosfilt_zi(self.sos_)
+        return self
+
+    def transform(self, X):
+        """Filter each waveform.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_waveforms, n_timepoints) or (n_waveforms, 1, n_timepoints)
+
+        Returns
+        -------
+        X_filtered : ndarray of the same shape and floating dtype as ``X``
+        """
+        check_is_fitted(self)
+        X = validate_data(self, X, allow_nd=True, reset=False, dtype=[np.float64, np.float32])
+        waveforms = check_waveforms(X)
+        out = _filtfilt(self.sos_, self.zi_, waveforms)
+        return out.astype(X.dtype, copy=False).reshape(X.shape)
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.three_d_array = True
+        tags.transformer_tags.preserves_dtype = ["float64", "float32"]
+        return tags
+
+
+def _filtfilt(sos, zi, x):
+    """Forward-backward filtering with odd-reflected edges (as ``sosfiltfilt``).
+
+    Equivalent to ``scipy.signal.sosfiltfilt`` with its default padding, but
+    reuses the initial conditions solved in ``fit``, which is most of
+    ``sosfiltfilt``'s cost on a single waveform.
+    """
+    # The default edge padding is longer than tiny inputs allow.
+    pad = min(3 * (2 * len(sos) + 1), x.shape[1] - 1)
+    if pad > 0:
+        left = 2 * x[:, :1] - x[:, pad:0:-1]
+        right = 2 * x[:, -1:] - x[:, -2 : -pad - 2 : -1]
+        x = np.concatenate([left, x, right], axis=1)
+    # Initial state of each section for each waveform: (sections, n, 2).
+    y, _ = signal.sosfilt(sos, x, axis=1, zi=zi[:, None, :] * x[None, :, :1])
+    y = y[:, ::-1]
+    y, _ = signal.sosfilt(sos, y, axis=1, zi=zi[:, None, :] * y[None, :, :1])
+    y = y[:, ::-1]
+    return y[:, pad : y.shape[1] - pad] if pad > 0 else y

@@ -1,0 +1,5 @@
+"""Rectification: times of flight to distances."""
+
+from pdm2learn.rectification._polynomial import PolynomialRectifier
+
+__all__ = ["PolynomialRectifier"]
