@@ -299,7 +299,8 @@ def test_arrival_time_labels_agree_with_the_waveform():
     env = _envelope(averaged.acquire([10.0], "black_foam", random_state=6)[0], 10e6)
     window = (averaged.time > 140e-6) & (averaged.time < 170e-6)
     peak = averaged.time[window][np.argmax(env[window])]
-    assert peak == pytest.approx(2 * tof_us, abs=0.2e-6)
+    # (at SNR ≈ 10 an envelope peak scatters by a few tenths of a µs)
+    assert peak == pytest.approx(2 * tof_us, abs=0.8e-6)
 
 
 # ------------------------------------------------------------ reverberation
@@ -308,17 +309,20 @@ def test_arrival_time_labels_agree_with_the_waveform():
 def test_reverberation_near_t0_does_not_depend_on_the_target():
     # The transmitter/ring reverberation is internal to the sensor. Changing
     # target and distance must change the first 30 µs no more than repeating
-    # the shot does. Jitter is switched off so the comparison is at noise level.
-    sensor = VirtualSensor(trigger_jitter=0.0, energy_jitter=0.0)
+    # the measurement does. Jitter is off and 100 shots are averaged, so the
+    # comparison is at a noise level of σ/10: a target-dependent change of
+    # ~0.5 % of the reverb's peak would show.
+    sensor = VirtualSensor(trigger_jitter=0.0, energy_jitter=0.0, n_average=100)
     window = sensor.time < 30e-6
-    al = sensor.acquire(np.full(20, 10.0), "aluminium_block", random_state=7)
-    glass = sensor.acquire(np.full(20, 16.0), "glass_slide", random_state=8)
+    al = sensor.acquire(np.full(10, 10.0), "aluminium_block", random_state=7)
+    glass = sensor.acquire(np.full(10, 16.0), "glass_slide", random_state=8)
     al, glass = al[:, window], glass[:, window]
-    assert np.abs(al).max() > 50 * sensor.noise_std  # there is a reverb to compare
+    noise = sensor.noise_std / np.sqrt(sensor.n_average)
+    assert np.abs(al).max() > 500 * noise  # there is a reverb to compare
     between_targets = np.std(al - glass)
-    repeated_shot = np.std(al[:10] - al[10:])
-    assert between_targets == pytest.approx(repeated_shot, rel=0.1)
-    assert between_targets == pytest.approx(np.sqrt(2) * sensor.noise_std, rel=0.1)
+    repeated = np.std(al[:5] - al[5:])
+    assert between_targets == pytest.approx(repeated, rel=0.1)
+    assert between_targets == pytest.approx(np.sqrt(2) * noise, rel=0.1)
 
 
 def test_far_target_leaves_no_phantom_pulse_before_its_arrival():
