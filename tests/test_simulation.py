@@ -155,7 +155,8 @@ def test_us_arrival_moves_with_distance_at_the_speed_of_sound():
         bias_linear=0.0, bias_quadratic=0.0, bias_gouy=0.0,
     )  # fmt: skip
     d_near, d_far = 9.0, 11.0
-    for beam, tolerance in [(ideal_beam, 0.003 * 2.0), (US_BEAM, 0.15)]:
+    # tolerance in mm: 0.3 % of the 2 mm step (ideal), the bias change (default)
+    for beam, tolerance in [(ideal_beam, 0.006), (US_BEAM, 0.15)]:
         sensor = VirtualSensor(us_beam=beam)
         near, far = sensor.acquire([d_near, d_far], random_state=1)
         start_near, cut_near = _us_segment(near, sensor.fs)

@@ -116,6 +116,10 @@ def _filtfilt(sos, zi, x):
     reuses the initial conditions solved in ``fit``, which is most of
     ``sosfiltfilt``'s cost on a single waveform.
     """
+    # scipy's sosfilt needs writeable sections: a fitted filter loaded read-only
+    # (joblib.load(..., mmap_mode="r")) would fail with "buffer source array is
+    # read-only". The copy is a few dozen numbers.
+    sos = np.array(sos, dtype=np.float64)
     # The default edge padding is longer than tiny inputs allow.
     pad = min(3 * (2 * len(sos) + 1), x.shape[1] - 1)
     if pad > 0:

@@ -73,8 +73,11 @@ class VirtualSensor:
     reverb_echoes : int, default=6
         Number of reverberation pulses.
     noise_std : float, default=0.05
-        Standard deviation of the white electronic noise of one shot, in the
-        same units as the amplitudes.
+        Standard deviation of the white electronic noise of one shot sampled at
+        10 MHz, in the same units as the amplitudes. The noise has a flat power
+        spectral density up to ``fs / 2``, so at another rate the per-sample
+        standard deviation is ``noise_std * sqrt(fs / 10e6)`` and the in-band
+        noise is the same.
     trigger_jitter : float, default=10e-9
         Standard deviation in s of the laser-to-sample-clock timing of a shot.
     energy_jitter : float, default=0.03
@@ -145,6 +148,11 @@ class VirtualSensor:
     def time(self):
         """Sample times in s, shape ``(n_samples,)``."""
         return np.arange(self.n_samples) / self.fs
+
+    @property
+    def _sample_noise_std(self):
+        """Per-sample noise at ``fs`` for the documented in-band noise level."""
+        return self.noise_std * np.sqrt(self.fs / 10e6)
 
     @property
     def sound_speed(self):
@@ -229,7 +237,7 @@ class VirtualSensor:
         tof_us = (path + self.us_beam.delay_bias(d)) * 1e-3 / c
         oa, us = self._amplitudes(d, material)
         f0 = np.array([self.band_frequencies[np.argmax(self.band_amplitudes)]])
-        floor = self.noise_std / np.sqrt(self.n_average)
+        floor = self._sample_noise_std / np.sqrt(self.n_average)
         oa_peak = oa * self.oa_beam.amplitude(d, f0)[:, 0]
         us_peak = (
             us * np.abs(material.reflection_coefficient(f0)) * self.us_beam.amplitude(d, f0)[:, 0]
@@ -329,4 +337,4 @@ class VirtualSensor:
         noise = np.zeros((n_points, n))
         for _ in range(int(self.n_average)):
             noise += rng.standard_normal((n_points, n))
-        return noise * (self.noise_std / self.n_average)
+        return noise * (self._sample_noise_std / self.n_average)

@@ -89,9 +89,9 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
     >>> data = make_ranging(random_state=0)
     >>> X = BandPassFilter(fs=data.fs).fit_transform(data.waveforms)
     >>> tof = CrossCorrelationToF(fs=data.fs).fit(X, data.distance)
-    >>> tof.transform(X[:2]).round(7)
-    array([[6.83e-05, 6.84e-05],
-           [6.83e-05, 6.84e-05]])
+    >>> (tof.transform(X[:2]) * 1e6).round(1)  # µs, at 6.5 mm
+    array([[67.9, 67.6],
+           [67.9, 67.6]])
     """
 
     def __init__(
