@@ -28,8 +28,9 @@ def check_waveforms(X):
     if X.ndim == 3:
         if X.shape[1] != 1:
             raise ValueError(
-                f"Expected one channel in 3-D waveforms (n_waveforms, 1, n_timepoints), "
-                f"got {X.shape[1]} channels; process each channel separately."
+                "Expected one channel in 3-D waveforms (n_waveforms, 1, "
+                f"n_timepoints), got {X.shape[1]} channels; process each channel "
+                "separately."
             )
         return X[:, 0, :]
     if X.ndim != 2:

@@ -43,20 +43,24 @@ def _demo(args):
             raw_dev_mm=(f"raw_dev_{modality}", lambda e: np.max(np.abs(e))),
             dev_mm=(f"dev_{modality}", lambda e: np.max(np.abs(e))),
         )
-        print(f"\n{modality.upper()} ranging, {target} (max |error| of the shots at each distance)")
+        print(f"\n{modality.upper()} ranging, {target}: max |error| at each distance")
         print(table.to_string(float_format=lambda v: f"{v:8.4f}"))
         inside = results.distance.between(*_DEPTH_OF_FOCUS)
         dev = results[f"dev_{modality}"].abs()
+        tof_error = results[f"tof_error_{modality}"].abs().max() * 1e6
+        raw = results[f"raw_dev_{modality}"].abs().max()
         summary.append(
-            (modality.upper(), target, results[f"tof_error_{modality}"].abs().max() * 1e6,
-             results[f"raw_dev_{modality}"].abs().max(), dev.max(), dev[inside].max(),
+            (modality.upper(), target, tof_error, raw, dev.max(), dev[inside].max(),
              _PAPER[modality])
         )  # fmt: skip
-        fig = plot_ranging(results, modality, title=f"{modality.upper()} ranging ({target})")
+        fig = plot_ranging(
+            results, modality, title=f"{modality.upper()} ranging ({target})"
+        )
         path = out / f"ranging_{modality}.png"
         fig.savefig(path, dpi=120)
         print(f"figure: {path}")
-    print("\nSummary (mm unless stated)        max|ToF err| µs  raw dev  rectified  in DOF  paper")
+    print("\nSummary (mm unless stated)", " " * 7, "max|ToF err| µs  raw dev", end="")
+    print("  rectified  in DOF  paper")
     for row in summary:
         print("  {:3s} {:16s}  {:15.3f} {:8.3f} {:10.3f} {:7.3f} {:6.2f}".format(*row))
     return 0
@@ -88,7 +92,9 @@ def build_parser():
     demo.add_argument("--fs", type=float, default=10e6, help="sampling rate in Hz")
     demo.add_argument("--seed", type=int, default=0, help="seed of the training draw")
     demo.set_defaults(run=_demo)
-    plugins = commands.add_parser("plugins", help="list the installed methods per stage")
+    plugins = commands.add_parser(
+        "plugins", help="list the installed methods per stage"
+    )
     plugins.set_defaults(run=_plugins)
     return parser
 

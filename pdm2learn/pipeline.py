@@ -9,7 +9,9 @@ from pdm2learn.preprocessing import BandPassFilter
 __all__ = ["make_ranging_pipeline"]
 
 
-def make_ranging_pipeline(fs, tof="cross-correlation", rectifier="polynomial", **params):
+def make_ranging_pipeline(
+    fs, tof="cross-correlation", rectifier="polynomial", **params
+):
     """Build the paper's ranging chain as a scikit-learn ``Pipeline``.
 
     Steps: ``bandpass`` (:class:`~pdm2learn.preprocessing.BandPassFilter`),

@@ -78,7 +78,9 @@ def make_ranging(
         )
     distances = np.asarray(distances, dtype=float)
     if distances.ndim != 1 or distances.size == 0:
-        raise ValueError("distances must be a non-empty 1-D sequence of distances in mm.")
+        raise ValueError(
+            "distances must be a non-empty 1-D sequence of distances in mm."
+        )
     if int(n_repeats) != n_repeats or n_repeats < 1:
         raise ValueError(f"n_repeats must be a positive integer, got {n_repeats!r}.")
     sensor = VirtualSensor(

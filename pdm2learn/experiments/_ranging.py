@@ -29,9 +29,9 @@ def ranging_experiment(train, test, **params):
         One row per test shot: ``distance`` (mm); per modality ``m``:
         ``tof_m`` (s), ``tof_error_m`` (s, against the label, when labels
         exist), ``raw_m`` (mm, sound speed × ToF minus the internal-path offset
-        found on the training draw, i.e. without rectification), ``d_m`` (mm, rectified) and their
-        deviations ``raw_dev_m`` and ``dev_m`` (mm); and the fused ``d`` and
-        ``dev`` (mm).
+        found on the training draw, i.e. without rectification), ``d_m`` (mm,
+        rectified) and their deviations ``raw_dev_m`` and ``dev_m`` (mm); and
+        the fused ``d`` and ``dev`` (mm).
     """
     pipeline = make_ranging_pipeline(train.fs, **params)
     pipeline.fit(train.waveforms, train.distance)
@@ -42,7 +42,11 @@ def ranging_experiment(train, test, **params):
     # Raw ranging: distance = sound speed × ToF, with one offset for the internal
     # path set on the training draw; what the rectification improves on.
     speed = train.sound_speed * 1e3  # mm/s
-    offset = np.nanmedian(speed * train_tof - train.distance[:, None], axis=0)
+    excess = speed * train_tof - train.distance[:, None]
+    offset = [
+        np.median(e[np.isfinite(e)]) if np.isfinite(e).any() else np.nan
+        for e in excess.T
+    ]
     raw = speed * tof - offset
     results = {"distance": test.distance}
     for j, m in enumerate(MODALITIES):

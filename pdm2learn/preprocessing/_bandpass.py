@@ -60,7 +60,7 @@ class BandPassFilter(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
 
         Parameters
         ----------
-        X : array-like of shape (n_waveforms, n_timepoints) or (n_waveforms, 1, n_timepoints)
+        X : array-like of shape (n_waveforms, n_timepoints) or (n_waveforms, 1, n_t)
             Waveforms (only their shape is used).
         y : None
             Ignored.
@@ -79,7 +79,11 @@ class BandPassFilter(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         if int(self.order) != self.order or self.order < 1:
             raise ValueError(f"order must be a positive integer, got {self.order!r}.")
         self.sos_ = signal.butter(
-            int(self.order), [self.low, self.high], btype="bandpass", fs=fs, output="sos"
+            int(self.order),
+            [self.low, self.high],
+            btype="bandpass",
+            fs=fs,
+            output="sos",
         )
         # Steady-state initial conditions, solved once here rather than per call.
         self.zi_ = signal.sosfilt_zi(self.sos_)
@@ -90,14 +94,16 @@ class BandPassFilter(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
 
         Parameters
         ----------
-        X : array-like of shape (n_waveforms, n_timepoints) or (n_waveforms, 1, n_timepoints)
+        X : array-like of shape (n_waveforms, n_timepoints) or (n_waveforms, 1, n_t)
 
         Returns
         -------
         X_filtered : ndarray of the same shape and floating dtype as ``X``
         """
         check_is_fitted(self)
-        X = validate_data(self, X, allow_nd=True, reset=False, dtype=[np.float64, np.float32])
+        X = validate_data(
+            self, X, allow_nd=True, reset=False, dtype=[np.float64, np.float32]
+        )
         waveforms = check_waveforms(X)
         out = _filtfilt(self.sos_, self.zi_, waveforms)
         return out.astype(X.dtype, copy=False).reshape(X.shape)

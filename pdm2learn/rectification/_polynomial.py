@@ -84,7 +84,9 @@ class PolynomialRectifier(TransformerMixin, BaseEstimator):
         """
         X, y = validate_data(self, X, y, ensure_all_finite="allow-nan", y_numeric=True)
         if int(self.degree) != self.degree or self.degree < 0:
-            raise ValueError(f"degree must be a non-negative integer, got {self.degree!r}.")
+            raise ValueError(
+                f"degree must be a non-negative integer, got {self.degree!r}."
+            )
         degree = int(self.degree)
         if sample_weight is not None:
             sample_weight = _check_sample_weight(sample_weight, X)
@@ -141,7 +143,7 @@ class PolynomialRectifier(TransformerMixin, BaseEstimator):
         return out
 
     def get_feature_names_out(self, input_features=None):
-        """``d_oa``, ``d_us`` for ``tof_oa``, ``tof_us`` inputs (``d_<name>`` otherwise)."""
+        """``d_oa``, ``d_us`` for ``tof_oa``, ``tof_us`` inputs; ``d_<name>`` else."""
         check_is_fitted(self)
         names = _check_feature_names_in(self, input_features)
         return np.asarray([_distance_name(n) for n in names], dtype=object)

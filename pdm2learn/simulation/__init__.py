@@ -1,4 +1,4 @@
-"""The virtual PDM² sensor: a physics-based forward model for testing without hardware."""
+"""The virtual PDM² sensor: a physics-based forward model, to work without hardware."""
 
 from pdm2learn.simulation._air import air_absorption, sound_speed
 from pdm2learn.simulation._beam import OA_BEAM, US_BEAM, FocusedBeam

@@ -67,14 +67,30 @@ class FocusedBeam:
     def delay_bias(self, distance):
         """Apparent minus true one-way distance in mm."""
         dz = np.asarray(distance, dtype=float) - self.focus
-        gouy = self.reference_wavelength / (2 * np.pi) * np.arctan(
-            dz / self.rayleigh_range
+        gouy = (
+            self.reference_wavelength
+            / (2 * np.pi)
+            * np.arctan(dz / self.rayleigh_range)
         )
-        return self.bias_linear * dz + self.bias_quadratic * dz**2 + self.bias_gouy * gouy
+        return (
+            self.bias_linear * dz + self.bias_quadratic * dz**2 + self.bias_gouy * gouy
+        )
 
 
 # Paper: OA depth of focus ≈ 8–12 mm, US ≈ 8–12.5 mm (§V-B).
-OA_BEAM = FocusedBeam(focus=10.0, rayleigh_range=2.0, passes=1,
-                      bias_linear=-0.0754, bias_quadratic=0.00475, bias_gouy=0.539)
-US_BEAM = FocusedBeam(focus=10.25, rayleigh_range=3.5, passes=2,
-                      bias_linear=-0.0335, bias_quadratic=0.00087, bias_gouy=-0.246)
+OA_BEAM = FocusedBeam(
+    focus=10.0,
+    rayleigh_range=2.0,
+    passes=1,
+    bias_linear=-0.0754,
+    bias_quadratic=0.00475,
+    bias_gouy=0.539,
+)
+US_BEAM = FocusedBeam(
+    focus=10.25,
+    rayleigh_range=3.5,
+    passes=2,
+    bias_linear=-0.0335,
+    bias_quadratic=0.00087,
+    bias_gouy=-0.246,
+)

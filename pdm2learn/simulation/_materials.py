@@ -115,7 +115,11 @@ class Material:
             k = 2 * np.pi * f / self.sound_speed - 1j * self.acoustic_loss * f / 1e6
             tan_kt = np.tan(k * self.thickness * 1e-3)
             z = self.impedance
-            z_in = z * (AIR_IMPEDANCE + 1j * z * tan_kt) / (z + 1j * AIR_IMPEDANCE * tan_kt)
+            z_in = (
+                z
+                * (AIR_IMPEDANCE + 1j * z * tan_kt)
+                / (z + 1j * AIR_IMPEDANCE * tan_kt)
+            )
         return (z_in - AIR_IMPEDANCE) / (z_in + AIR_IMPEDANCE)
 
 

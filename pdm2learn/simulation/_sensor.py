@@ -168,11 +168,14 @@ class VirtualSensor:
                 "16 samples; lengthen the record."
             )
         if int(self.n_average) != self.n_average or self.n_average < 1:
-            raise ValueError(f"n_average must be an integer >= 1, got {self.n_average!r}.")
+            raise ValueError(
+                f"n_average must be an integer >= 1, got {self.n_average!r}."
+            )
         if max(self.band_frequencies) * (1 + max(self.band_widths)) >= self.fs / 2:
             raise ValueError(
-                f"fs={self.fs!r} Hz does not sample the {max(self.band_frequencies):g} Hz "
-                "band: raise fs above twice its upper band edge."
+                f"fs={self.fs!r} Hz does not sample the "
+                f"{max(self.band_frequencies):g} Hz band: raise fs above twice its "
+                "upper band edge."
             )
 
     def _pulse_tail(self):
@@ -198,8 +201,10 @@ class VirtualSensor:
         ):
             sigma = bw * fc / (2 * np.sqrt(2 * np.log(2)))
             # Scaled so that the band's pulse has peak amplitude ``amp`` in time.
-            h += amp / (2 * sigma * np.sqrt(2 * np.pi)) * np.exp(
-                -0.5 * ((f - fc) / sigma) ** 2
+            h += (
+                amp
+                / (2 * sigma * np.sqrt(2 * np.pi))
+                * np.exp(-0.5 * ((f - fc) / sigma) ** 2)
             )
         return h
 
@@ -240,7 +245,9 @@ class VirtualSensor:
         floor = self._sample_noise_std / np.sqrt(self.n_average)
         oa_peak = oa * self.oa_beam.amplitude(d, f0)[:, 0]
         us_peak = (
-            us * np.abs(material.reflection_coefficient(f0)) * self.us_beam.amplitude(d, f0)[:, 0]
+            us
+            * np.abs(material.reflection_coefficient(f0))
+            * self.us_beam.amplitude(d, f0)[:, 0]
         )
         tof_oa[oa_peak < floor] = np.nan
         tof_us[us_peak < floor] = np.nan
@@ -290,10 +297,9 @@ class VirtualSensor:
             spectrum = self._target_spectrum(chunk, material, f, reflection, alpha)
             spectrum += reverb
             spectrum *= response * self._shot_average(chunk.size, f, rng)
-            waveforms[start : start + chunk.size] = (
-                self.fs * fft.irfft(spectrum, n_fft, axis=1)[:, :n]
-                + self._noise(chunk.size, n, rng)
-            )
+            waveforms[start : start + chunk.size] = self.fs * fft.irfft(
+                spectrum, n_fft, axis=1
+            )[:, :n] + self._noise(chunk.size, n, rng)
         return waveforms
 
     def _target_spectrum(self, d, material, f, reflection, alpha):

@@ -1,5 +1,7 @@
 """Time of flight of the OA and US pulses by cross-correlation (paper §III-A)."""
 
+from typing import NamedTuple
+
 import numpy as np
 import pandas as pd
 from scipy import fft
@@ -123,7 +125,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
 
         Parameters
         ----------
-        X : array-like of shape (n_waveforms, n_timepoints) or (n_waveforms, 1, n_timepoints)
+        X : array-like of shape (n_waveforms, n_timepoints) or (n_waveforms, 1, n_t)
             Band-passed training waveforms.
         y : array-like of shape (n_waveforms,), default=None
             Target distance in mm of each waveform. Needed (with at least two
@@ -137,7 +139,12 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
             X = validate_data(self, X, allow_nd=True, dtype=[np.float64, np.float32])
         else:
             X, y = validate_data(
-                self, X, y, allow_nd=True, dtype=[np.float64, np.float32], y_numeric=True
+                self,
+                X,
+                y,
+                allow_nd=True,
+                dtype=[np.float64, np.float32],
+                y_numeric=True,
             )
         waveforms = check_waveforms(X).astype(np.float64, copy=False)
         fs = check_fs(self.fs)
@@ -160,12 +167,24 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
                 if given is not None:
                     template = self._check_template(modality, given, stop - start)
                 else:
-                    template = learn_template(waveforms, start, stop, min(length, stop - start))
+                    template = learn_template(
+                        waveforms, start, stop, min(length, stop - start)
+                    )
             self.windows_[modality] = window if template is not None else None
             self.templates_[modality] = template
         self.reference_points_ = {
-            m: None if t is None else _reference_point(t) for m, t in self.templates_.items()
+            m: None if t is None else _reference_point(t)
+            for m, t in self.templates_.items()
         }
+        # What transform needs of each template, computed once.
+        self._kernels = {}
+        for modality, template in self.templates_.items():
+            window = self.windows_[modality]
+            if template is not None:
+                window = self._window_samples(modality, window, fs)
+            self._kernels[modality] = (
+                None if template is None else _Kernel.build(template, *window)
+            )
         return self
 
     def _discover_windows(self, waveforms, y, fs, length, windows):
@@ -180,7 +199,9 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
         # Envelope peaks locate pulses to well under a microsecond; the beam's
         # delay bias moves OA and US apart by less than that.
         tolerance = max(2.0 / fs, 1e-6)
-        u, s, support = find_arrival_line(waveforms, np.asarray(y, float), fs, tolerance)
+        u, s, support = find_arrival_line(
+            waveforms, np.asarray(y, float), fs, tolerance
+        )
         self.sound_speed_ = 1e-3 / s
         self.internal_path_ = u / s
         duration = waveforms.shape[1] / fs
@@ -234,7 +255,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
 
         Parameters
         ----------
-        X : array-like of shape (n_waveforms, n_timepoints) or (n_waveforms, 1, n_timepoints)
+        X : array-like of shape (n_waveforms, n_timepoints) or (n_waveforms, 1, n_t)
             Band-passed waveforms.
 
         Returns
@@ -271,7 +292,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
 
         Parameters
         ----------
-        X : array-like of shape (n_waveforms, n_timepoints) or (n_waveforms, 1, n_timepoints)
+        X : array-like of shape (n_waveforms, n_timepoints) or (n_waveforms, 1, n_t)
             Band-passed waveforms.
 
         Returns
@@ -293,19 +314,20 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
         out = {}
         oa_arrival = None
         for modality, k in ROUND_TRIPS.items():
-            template = self.templates_[modality]
-            if template is None:
+            kernel = self._kernels[modality]
+            if kernel is None:
                 for name in ("tof", "quality", "snr"):
                     out[f"{name}_{modality}"] = np.full(waveforms.shape[0], np.nan)
                 continue
-            start, stop = self._window_samples(modality, self.windows_[modality], fs)
+            start = kernel.start
             allowed = None
             if modality == "us" and oa_arrival is not None:
                 centre = 2 * oa_arrival * fs - start  # in samples of the window
-                allowed = (centre - self.window_margin * fs, centre + self.window_margin * fs)
-            lag, quality, snr = _correlate(
-                waveforms[:, start:stop], template, self.subsample, allowed
-            )
+                allowed = (
+                    centre - self.window_margin * fs,
+                    centre + self.window_margin * fs,
+                )
+            lag, quality, snr = kernel.correlate(waveforms, self.subsample, allowed)
             arrival = (start + lag + self.reference_points_[modality]) / fs
             detected = snr >= self.min_snr
             arrival = np.where(detected, arrival, np.nan)
@@ -334,7 +356,9 @@ def _reference_point(template):
     envelope = np.abs(fft.ifft(spectrum * gain))
     k = int(np.argmax(envelope))
     if 0 < k < n - 1:
-        return k + float(refine_peak(envelope[k - 1], envelope[k], envelope[k + 1], "parabolic"))
+        return k + float(
+            refine_peak(envelope[k - 1], envelope[k], envelope[k + 1], "parabolic")
+        )
     return float(k)
 
 
@@ -343,62 +367,77 @@ def _carrier_half_period(template):
     power = np.abs(fft.rfft(template)) ** 2
     freq = np.arange(power.size) / template.size  # cycles per sample
     centroid = np.sum(freq * power) / max(np.sum(power), np.finfo(float).tiny)
-    return max(1, int(round(0.5 / centroid))) if centroid > 0 else 1
+    return max(1, round(0.5 / centroid)) if centroid > 0 else 1
 
 
-def _correlate(segment, template, subsample, allowed=None):
-    """Locate the reference pulse in each row of ``segment``.
+class _Kernel(NamedTuple):
+    """A reference pulse prepared for correlation inside its search window."""
 
-    Returns the lag of the best match (fractional samples from the segment
-    start to the template's first sample), the normalised correlation and the
-    matched-filter SNR in dB.
-    """
-    segment = np.asarray(segment, dtype=np.float64)
-    n, length = segment.shape
-    m = template.size
-    n_lags = length - m + 1
-    n_fft = fft.next_fast_len(length + m)
-    # Correlation as a product of spectra; its analytic signal (positive
-    # frequencies doubled) gives the carrier (real part) and envelope (modulus).
-    spectrum = fft.rfft(segment, n_fft, axis=1) * np.conj(fft.rfft(template, n_fft))
-    spectrum[:, 1:] *= 2.0
-    if n_fft % 2 == 0:
-        spectrum[:, -1] *= 0.5  # the Nyquist bin is its own negative frequency
-    analytic = fft.ifft(spectrum, n_fft, axis=1)[:, :n_lags]
-    carrier = analytic.real
-    envelope = np.abs(analytic)
-    lags = np.arange(n_lags)
-    if allowed is not None:
-        lo, hi = allowed
-        outside = (lags[None, :] < np.asarray(lo)[:, None]) | (
-            lags[None, :] > np.asarray(hi)[:, None]
+    start: int  # window, in samples
+    stop: int
+    template: np.ndarray
+    n_fft: int
+    spectrum: np.ndarray  # conjugate spectrum of the template at n_fft
+    half_period: int  # half a carrier cycle, in samples
+
+    @classmethod
+    def build(cls, template, start, stop):
+        n_fft = fft.next_fast_len(stop - start + template.size, real=True)
+        spectrum = np.conj(fft.rfft(template, n_fft))
+        return cls(
+            start, stop, template, n_fft, spectrum, _carrier_half_period(template)
         )
-        envelope = np.where(outside, -1.0, envelope)
-    rows = np.arange(n)
-    coarse = np.argmax(envelope, axis=1)
-    # The carrier maximum of the cycle under the envelope peak.
-    h = _carrier_half_period(template)
-    around = np.clip(coarse[:, None] + np.arange(-h, h + 1), 0, n_lags - 1)
-    peak = around[rows, np.argmax(carrier[rows[:, None], around], axis=1)]
-    inner = (peak > 0) & (peak < n_lags - 1)
-    left = carrier[rows, np.clip(peak - 1, 0, n_lags - 1)]
-    right = carrier[rows, np.clip(peak + 1, 0, n_lags - 1)]
-    centre = carrier[rows, peak]
-    offset = np.where(inner, refine_peak(left, centre, right, subsample), 0.0)
-    # Pulse energy at the chosen lag, for the normalised correlation.
-    gather = segment[rows[:, None], peak[:, None] + np.arange(m)]
-    local = np.sqrt(np.sum(gather**2, axis=1))
-    # The correlation's own noise floor, from the lags away from the pulse:
-    # band-limited noise correlates with an in-band template more than white
-    # noise would, so the per-sample noise level would overstate the SNR.
-    power = np.zeros((n, n_lags + 1))
-    np.cumsum(carrier**2, axis=1, out=power[:, 1:])
-    lo, hi = np.maximum(peak - m, 0), np.minimum(peak + m + 1, n_lags)
-    far_power = power[:, -1] - (power[rows, hi] - power[rows, lo])
-    far = np.maximum(n_lags - (hi - lo), 1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        quality = np.where(local > 0, centre / local, 0.0)
-        floor = np.sqrt(np.maximum(far_power, 0.0) / far)
-        snr = 20 * np.log10(np.maximum(centre, 0.0) / floor)
-    snr = np.nan_to_num(snr, nan=-np.inf, posinf=np.inf)
-    return peak + offset, quality, snr
+
+    def correlate(self, waveforms, subsample, allowed=None):
+        """Locate the reference pulse in each waveform's window.
+
+        Returns the lag of the best match (fractional samples from the window
+        start to the template's first sample), the normalised correlation and
+        the matched-filter SNR in dB.
+        """
+        segment = np.asarray(waveforms[:, self.start : self.stop], dtype=np.float64)
+        n, length = segment.shape
+        m = self.template.size
+        n_lags = length - m + 1
+        # Correlation as a product of spectra; its analytic signal (positive
+        # frequencies doubled) gives the carrier (real part) and envelope (modulus).
+        spectrum = fft.rfft(segment, self.n_fft, axis=1)
+        spectrum *= self.spectrum
+        spectrum[:, 1:] *= 2.0
+        if self.n_fft % 2 == 0:
+            spectrum[:, -1] *= 0.5  # the Nyquist bin is its own negative frequency
+        analytic = fft.ifft(spectrum, self.n_fft, axis=1)[:, :n_lags]
+        carrier = analytic.real
+        envelope = np.abs(analytic)
+        if allowed is not None:
+            lo, hi = allowed
+            lags = np.arange(n_lags)
+            outside = (lags < lo[:, None]) | (lags > hi[:, None])
+            envelope[outside] = -1.0
+        rows = np.arange(n)
+        coarse = np.argmax(envelope, axis=1)
+        # The carrier maximum of the cycle under the envelope peak.
+        h = self.half_period
+        around = np.clip(coarse[:, None] + np.arange(-h, h + 1), 0, n_lags - 1)
+        peak = around[rows, np.argmax(carrier[rows[:, None], around], axis=1)]
+        neighbours = np.clip(peak[:, None] + np.arange(-1, 2), 0, n_lags - 1)
+        left, centre, right = carrier[rows[:, None], neighbours].T
+        inner = (peak > 0) & (peak < n_lags - 1)
+        offset = np.where(inner, refine_peak(left, centre, right, subsample), 0.0)
+        # Pulse energy at the chosen lag, for the normalised correlation.
+        gather = segment[rows[:, None], peak[:, None] + np.arange(m)]
+        local = np.sqrt(np.einsum("ij,ij->i", gather, gather))
+        # The correlation's own noise floor, from the lags away from the pulse:
+        # band-limited noise correlates with an in-band template more than white
+        # noise would, so the per-sample noise level would overstate the SNR.
+        power = np.zeros((n, n_lags + 1))
+        np.cumsum(carrier**2, axis=1, out=power[:, 1:])
+        lo, hi = np.maximum(peak - m, 0), np.minimum(peak + m + 1, n_lags)
+        far_power = power[:, -1] - (power[rows, hi] - power[rows, lo])
+        far = np.maximum(n_lags - (hi - lo), 1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            quality = np.where(local > 0, centre / local, 0.0)
+            floor = np.sqrt(np.maximum(far_power, 0.0) / far)
+            snr = 20 * np.log10(np.maximum(centre, 0.0) / floor)
+        snr = np.nan_to_num(snr, nan=-np.inf, posinf=np.inf)
+        return peak + offset, quality, snr

@@ -69,7 +69,9 @@ def find_arrival_line(waveforms, distance, fs, tolerance):
     spacing = max(1, round(2 * tolerance * fs))
     shot, times = [], []
     for i, env in enumerate(envelope):
-        peaks, props = signal.find_peaks(env, height=_DETECTION * floor[i], distance=spacing)
+        peaks, props = signal.find_peaks(
+            env, height=_DETECTION * floor[i], distance=spacing
+        )
         strongest = peaks[np.argsort(props["peak_heights"])[::-1][:_MAX_PEAKS]]
         shot.append(np.full(strongest.size, i))
         times.append(strongest / fs)

@@ -30,7 +30,9 @@ def _cosine(left, centre, right):
         theta = np.arctan2(left - right, 2.0 * centre * np.sin(omega))
         offset = -theta / omega
     # Outside the cosine model's domain the parabola is the honest fallback.
-    return np.where(valid & (np.abs(offset) <= 1.0), offset, _parabolic(left, centre, right))
+    return np.where(
+        valid & (np.abs(offset) <= 1.0), offset, _parabolic(left, centre, right)
+    )
 
 
 def refine_peak(left, centre, right, method="cosine"):
