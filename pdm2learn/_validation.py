@@ -4,7 +4,7 @@ import numbers
 
 import numpy as np
 
-__all__ = ["check_fs", "check_waveforms"]
+__all__ = ["check_fs", "squeeze_channel"]
 
 
 def check_fs(fs):
@@ -19,13 +19,19 @@ def check_fs(fs):
     return float(fs)
 
 
-def check_waveforms(X):
-    """Reduce validated waveforms to 2-D ``(n_waveforms, n_timepoints)``.
+def squeeze_channel(X):
+    """Waveforms as 2-D ``(n_waveforms, n_timepoints)``, before validation.
 
     Accepts the scikit-learn 2-D shape and the time-series 3-D shape
-    ``(n_waveforms, 1, n_timepoints)`` with a single channel.
+    ``(n_waveforms, 1, n_timepoints)`` with a single channel, so that a stage
+    fitted on one shape accepts the other. Other inputs are returned as they
+    are, for ``validate_data`` to check.
     """
-    if X.ndim == 3:
+    ndim = getattr(X, "ndim", None)
+    if ndim is None:
+        X = np.asarray(X)
+        ndim = X.ndim
+    if ndim == 3:
         if X.shape[1] != 1:
             raise ValueError(
                 "Expected one channel in 3-D waveforms (n_waveforms, 1, "
@@ -33,9 +39,9 @@ def check_waveforms(X):
                 "separately."
             )
         return X[:, 0, :]
-    if X.ndim != 2:
+    if ndim > 3:
         raise ValueError(
-            f"Expected waveforms of shape (n_waveforms, n_timepoints), got {X.ndim}-D "
-            f"input of shape {X.shape}."
+            "Expected waveforms of shape (n_waveforms, n_timepoints), got "
+            f"{ndim}-D input of shape {X.shape}."
         )
     return X

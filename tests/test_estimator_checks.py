@@ -1,4 +1,11 @@
-"""scikit-learn's common estimator checks over every ranging stage."""
+"""scikit-learn's common estimator checks over every ranging stage.
+
+The checks feed tiny random arrays (a few "samples" per row), so the
+sample-rate dependent parameters are given for a 1 Hz sample rate: windows and
+templates of one or two samples. Every check a stage cannot pass is listed
+below with its reason; ``xfail_strict=True`` makes a listed check that starts
+passing fail the suite, so the list cannot go stale.
+"""
 
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
@@ -7,18 +14,33 @@ from pdm2learn.preprocessing import BandPassFilter
 from pdm2learn.rectification import PolynomialRectifier
 from pdm2learn.tof import CrossCorrelationToF
 
-# The checks draw tiny random arrays (2-6 "samples" per row, fs meaningless):
-# the sample-rate dependent parameters are scaled to a 1 Hz sample rate.
 ESTIMATORS = [
     BandPassFilter(fs=1.0, low=0.1, high=0.3),
     CrossCorrelationToF(
         fs=1.0, oa_window=(0.0, 2.0), us_window=(0.0, 2.0), template_duration=1.0
     ),
+    # The checks' targets take two distinct values; a quadratic needs three
+    # distinct distances (and says so), a line needs two.
     PolynomialRectifier(degree=1),
     ModalityFusion(),
 ]
 
-EXPECTED_FAILED_CHECKS = {}
+EXPECTED_FAILED_CHECKS = {
+    CrossCorrelationToF: {
+        "check_fit2d_1feature": (
+            "a 1-sample record is shorter than the 2-sample search window; fit "
+            "raises a ValueError about the window, not about n_features"
+        ),
+    },
+    PolynomialRectifier: {
+        "check_sample_weight_equivalence_on_dense_data": (
+            "sample_weight=None does not mean unit weights: each reading is "
+            "weighted by the inverse variance of the repeated shots at its "
+            "distance (paper eq. 3), so repeating rows is not equivalent to "
+            "integer weights"
+        ),
+    },
+}
 
 
 @parametrize_with_checks(

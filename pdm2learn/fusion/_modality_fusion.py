@@ -102,7 +102,11 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
         """
         check_is_fitted(self)
         X = validate_data(self, X, reset=False, ensure_all_finite="allow-nan")
-        weights = np.where(np.isfinite(X), 1.0 / self.variances_, 0.0)
+        # Precisions relative to the best modality, in [0, 1]: 1 / variance
+        # overflows the weighted sum for a modality that was exact in training
+        # (its variance is floored at the smallest float).
+        precision = np.min(self.variances_) / self.variances_
+        weights = np.where(np.isfinite(X), precision, 0.0)
         total = weights.sum(axis=1)
         with np.errstate(invalid="ignore", divide="ignore"):
             fused = np.nansum(weights * np.nan_to_num(X), axis=1) / total

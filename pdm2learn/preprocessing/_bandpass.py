@@ -5,7 +5,7 @@ from scipy import signal
 from sklearn.base import BaseEstimator, OneToOneFeatureMixin, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from pdm2learn._validation import check_fs, check_waveforms
+from pdm2learn._validation import check_fs, squeeze_channel
 
 __all__ = ["BandPassFilter"]
 
@@ -38,7 +38,7 @@ class BandPassFilter(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
     zi_ : ndarray of shape (n_sections, 2)
         Steady-state initial conditions of the sections for a unit step.
     n_features_in_ : int
-        Samples per waveform seen in ``fit`` (2-D input) or 1 (3-D input).
+        Samples per waveform seen in ``fit``.
 
     Examples
     --------
@@ -69,7 +69,7 @@ class BandPassFilter(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         -------
         self : BandPassFilter
         """
-        validate_data(self, X, allow_nd=True, dtype=[np.float64, np.float32])
+        validate_data(self, squeeze_channel(X), dtype=[np.float64, np.float32])
         fs = check_fs(self.fs)
         if not 0 < self.low < self.high < fs / 2:
             raise ValueError(
@@ -101,12 +101,13 @@ class BandPassFilter(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         X_filtered : ndarray of the same shape and floating dtype as ``X``
         """
         check_is_fitted(self)
+        X = X if hasattr(X, "ndim") else np.asarray(X)
+        three_d = X.ndim == 3
         X = validate_data(
-            self, X, allow_nd=True, reset=False, dtype=[np.float64, np.float32]
+            self, squeeze_channel(X), reset=False, dtype=[np.float64, np.float32]
         )
-        waveforms = check_waveforms(X)
-        out = _filtfilt(self.sos_, self.zi_, waveforms)
-        return out.astype(X.dtype, copy=False).reshape(X.shape)
+        out = _filtfilt(self.sos_, self.zi_, X).astype(X.dtype, copy=False)
+        return out[:, None, :] if three_d else out
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

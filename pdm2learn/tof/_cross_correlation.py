@@ -9,7 +9,7 @@ from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.parallel import Parallel, delayed
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from pdm2learn._validation import check_fs, check_waveforms
+from pdm2learn._validation import check_fs, squeeze_channel
 from pdm2learn.tof._discovery import ROUND_TRIPS, find_arrival_line, learn_template
 from pdm2learn.tof._peak import SUBSAMPLE_METHODS, refine_peak
 
@@ -78,9 +78,13 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
         (``None`` when the windows were given).
     internal_path_ : float or None
         Acoustic path inside the sensor in mm implied by the same line.
+    noise_gains_ : dict
+        Per modality, the ratio of the correlation's noise level to the
+        waveform's, measured on the training records: 1 for white noise, more for
+        band-limited noise, which resembles an in-band reference pulse. It turns
+        the noise left in a search window into the noise floor of the
+        correlation, so the SNR is right however narrow the window.
     n_features_in_ : int
-        Samples per waveform (2-D input) or 1 (3-D input).
-    n_timepoints_ : int
         Samples per waveform.
 
     Examples
@@ -135,24 +139,19 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
         -------
         self : CrossCorrelationToF
         """
+        X = squeeze_channel(X)
         if y is None:
-            X = validate_data(self, X, allow_nd=True, dtype=[np.float64, np.float32])
+            X = validate_data(self, X, dtype=[np.float64, np.float32])
         else:
             X, y = validate_data(
-                self,
-                X,
-                y,
-                allow_nd=True,
-                dtype=[np.float64, np.float32],
-                y_numeric=True,
+                self, X, y, dtype=[np.float64, np.float32], y_numeric=True
             )
-        waveforms = check_waveforms(X).astype(np.float64, copy=False)
+        waveforms = X.astype(np.float64, copy=False)
         fs = check_fs(self.fs)
         if self.subsample not in SUBSAMPLE_METHODS:
             raise ValueError(
                 f"subsample must be one of {SUBSAMPLE_METHODS}, got {self.subsample!r}."
             )
-        self.n_timepoints_ = waveforms.shape[1]
         length = max(1, round(self.template_duration * fs))
         windows = {"oa": self.oa_window, "us": self.us_window}
         self.sound_speed_ = self.internal_path_ = None
@@ -176,6 +175,10 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
             m: None if t is None else _reference_point(t)
             for m, t in self.templates_.items()
         }
+        self.noise_gains_ = {
+            m: None if t is None else _noise_gain(waveforms, t)
+            for m, t in self.templates_.items()
+        }
         # What transform needs of each template, computed once.
         self._kernels = {}
         for modality, template in self.templates_.items():
@@ -183,7 +186,9 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
             if template is not None:
                 window = self._window_samples(modality, window, fs)
             self._kernels[modality] = (
-                None if template is None else _Kernel.build(template, *window)
+                None
+                if template is None
+                else _Kernel.build(template, *window, self.noise_gains_[modality])
             )
         return self
 
@@ -224,14 +229,14 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
                 f"{modality}_window must be a (start, stop) pair of times in s, "
                 f"got {window!r}."
             ) from None
-        duration = self.n_timepoints_ / fs
+        duration = self.n_features_in_ / fs
         if not 0 <= start < stop <= duration + 0.5 / fs:
             raise ValueError(
                 f"{modality}_window=({start:g}, {stop:g}) s lies outside the record "
-                f"of {self.n_timepoints_} samples (0 to {duration:g} s at fs={fs:g} "
+                f"of {self.n_features_in_} samples (0 to {duration:g} s at fs={fs:g} "
                 "Hz); choose 0 <= start < stop <= record length."
             )
-        return round(start * fs), min(round(stop * fs), self.n_timepoints_)
+        return round(start * fs), min(round(stop * fs), self.n_features_in_)
 
     def _check_template(self, modality, template, window_length):
         template = np.asarray(template, dtype=float)
@@ -270,15 +275,9 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
 
     def _estimate(self, X):
         check_is_fitted(self)
-        X = validate_data(
-            self, X, allow_nd=True, reset=False, dtype=[np.float64, np.float32]
+        waveforms = validate_data(
+            self, squeeze_channel(X), reset=False, dtype=[np.float64, np.float32]
         )
-        waveforms = check_waveforms(X)
-        if waveforms.shape[1] != self.n_timepoints_:
-            raise ValueError(
-                f"Waveforms have {waveforms.shape[1]} samples, but this estimator was "
-                f"fitted on {self.n_timepoints_}."
-            )
         if waveforms.shape[0] <= _CHUNK:  # one batch: skip the thread pool
             return self._estimate_chunk(waveforms)
         chunks = range(0, waveforms.shape[0], _CHUNK)
@@ -370,6 +369,26 @@ def _carrier_half_period(template):
     return max(1, round(0.5 / centroid)) if centroid > 0 else 1
 
 
+def _noise_gain(waveforms, template, max_shots=64):
+    """Noise level of the correlation relative to that of the waveform.
+
+    Measured on the training records with what all shots share (reverberation,
+    and the pulses when every shot is at one distance) removed, by robust
+    (median-absolute) levels, so that pulses barely matter.
+    """
+    shots = waveforms[: max(max_shots, 1)]
+    if len(shots) > 1:
+        shots = shots - shots.mean(axis=0)
+    n_fft = fft.next_fast_len(shots.shape[1] + template.size, real=True)
+    spectrum = fft.rfft(shots, n_fft, axis=1) * np.conj(fft.rfft(template, n_fft))
+    correlation = fft.irfft(spectrum, n_fft, axis=1)[
+        :, : shots.shape[1] - template.size + 1
+    ]
+    level = np.median(np.abs(shots), axis=1)
+    ratio = np.median(np.abs(correlation), axis=1)[level > 0] / level[level > 0]
+    return float(np.median(ratio)) if ratio.size else 1.0
+
+
 class _Kernel(NamedTuple):
     """A reference pulse prepared for correlation inside its search window."""
 
@@ -379,14 +398,14 @@ class _Kernel(NamedTuple):
     n_fft: int
     spectrum: np.ndarray  # conjugate spectrum of the template at n_fft
     half_period: int  # half a carrier cycle, in samples
+    noise_gain: float  # correlation noise / waveform noise
 
     @classmethod
-    def build(cls, template, start, stop):
+    def build(cls, template, start, stop, noise_gain):
         n_fft = fft.next_fast_len(stop - start + template.size, real=True)
         spectrum = np.conj(fft.rfft(template, n_fft))
-        return cls(
-            start, stop, template, n_fft, spectrum, _carrier_half_period(template)
-        )
+        half_period = _carrier_half_period(template)
+        return cls(start, stop, template, n_fft, spectrum, half_period, noise_gain)
 
     def correlate(self, waveforms, subsample, allowed=None):
         """Locate the reference pulse in each waveform's window.
@@ -427,17 +446,13 @@ class _Kernel(NamedTuple):
         # Pulse energy at the chosen lag, for the normalised correlation.
         gather = segment[rows[:, None], peak[:, None] + np.arange(m)]
         local = np.sqrt(np.einsum("ij,ij->i", gather, gather))
-        # The correlation's own noise floor, from the lags away from the pulse:
-        # band-limited noise correlates with an in-band template more than white
-        # noise would, so the per-sample noise level would overstate the SNR.
-        power = np.zeros((n, n_lags + 1))
-        np.cumsum(carrier**2, axis=1, out=power[:, 1:])
-        lo, hi = np.maximum(peak - m, 0), np.minimum(peak + m + 1, n_lags)
-        far_power = power[:, -1] - (power[rows, hi] - power[rows, lo])
-        far = np.maximum(n_lags - (hi - lo), 1)
+        # Noise left in the window once the matched pulse is projected out,
+        # scaled to the correlation's noise floor by the gain measured in fit.
+        energy = np.einsum("ij,ij->i", segment, segment)
+        noise = np.sqrt(np.maximum(energy - centre**2, 0.0) / max(length - 1, 1))
         with np.errstate(divide="ignore", invalid="ignore"):
             quality = np.where(local > 0, centre / local, 0.0)
-            floor = np.sqrt(np.maximum(far_power, 0.0) / far)
+            floor = self.noise_gain * noise
             snr = 20 * np.log10(np.maximum(centre, 0.0) / floor)
         snr = np.nan_to_num(snr, nan=-np.inf, posinf=np.inf)
         return peak + offset, quality, snr

@@ -1,0 +1,180 @@
+"""The ranging pipeline in scikit-learn's machinery, and shot averaging."""
+
+import pickle
+
+import joblib
+import numpy as np
+import pandas as pd
+import pytest
+from sklearn.base import clone
+from sklearn.model_selection import GridSearchCV, KFold, cross_val_score
+
+from pdm2learn.datasets import make_ranging
+from pdm2learn.pipeline import make_ranging_pipeline
+from pdm2learn.preprocessing import BandPassFilter, average_shots
+from pdm2learn.tof import CrossCorrelationToF
+
+
+@pytest.fixture(scope="module")
+def data():
+    return make_ranging(random_state=0), make_ranging(random_state=1)
+
+
+@pytest.fixture(scope="module")
+def ranging(data):
+    train, _ = data
+    return make_ranging_pipeline(train.fs).fit(train.waveforms, train.distance)
+
+
+def test_predict_and_transform(data, ranging):
+    _, test = data
+    d = ranging.predict(test.waveforms)
+    assert d.shape == (test.distance.size,)
+    assert np.abs(d - test.distance).max() < 0.05  # mm
+    Z = ranging.transform(test.waveforms)
+    assert Z.shape == (test.distance.size, 3)
+    np.testing.assert_array_equal(Z[:, 2], d)
+    # Both modalities read the commanded distance, and the fusion lies
+    # between them.
+    assert np.abs(Z[:, :2] - test.distance[:, None]).max() < 0.1
+    assert np.all(Z[:, 2] >= Z[:, :2].min(axis=1) - 1e-12)
+    assert np.all(Z[:, 2] <= Z[:, :2].max(axis=1) + 1e-12)
+    assert list(ranging.get_feature_names_out()) == ["d_oa", "d_us", "d"]
+
+
+def test_params_are_passed_to_the_steps():
+    ranging = make_ranging_pipeline(3.6e6, tof__window_margin=3e-6, rectify__degree=1)
+    assert [name for name, _ in ranging.steps] == [
+        "bandpass",
+        "tof",
+        "rectify",
+        "fusion",
+    ]
+    assert ranging.get_params()["bandpass__fs"] == 3.6e6
+    assert ranging.get_params()["tof__fs"] == 3.6e6
+    assert ranging.get_params()["tof__window_margin"] == 3e-6
+    assert ranging.get_params()["rectify__degree"] == 1
+
+
+def test_pandas_output_names(data, ranging):
+    train, test = data
+    framed = make_ranging_pipeline(train.fs).set_output(transform="pandas")
+    framed.fit(train.waveforms, train.distance)
+    Z = framed.transform(test.waveforms)
+    assert isinstance(Z, pd.DataFrame)
+    assert list(Z.columns) == ["d_oa", "d_us", "d"]
+    np.testing.assert_allclose(Z.to_numpy(), ranging.transform(test.waveforms))
+    # The ToF stage alone.
+    X = BandPassFilter(fs=train.fs).fit_transform(train.waveforms)
+    tof = CrossCorrelationToF(fs=train.fs).set_output(transform="pandas")
+    T = tof.fit(X, train.distance).transform(X)
+    assert isinstance(T, pd.DataFrame)
+    assert list(T.columns) == ["tof_oa", "tof_us"]
+
+
+def test_clone(data, ranging):
+    train, test = data
+    copy = clone(ranging)
+    assert copy.get_params().keys() == ranging.get_params().keys()
+    assert not hasattr(copy.named_steps["tof"], "windows_")
+    copy.fit(train.waveforms, train.distance)
+    np.testing.assert_array_equal(
+        copy.predict(test.waveforms), ranging.predict(test.waveforms)
+    )
+
+
+def test_pickle_and_joblib_round_trip(data, ranging, tmp_path):
+    _, test = data
+    expected = ranging.predict(test.waveforms)
+    restored = pickle.loads(pickle.dumps(ranging))
+    np.testing.assert_array_equal(restored.predict(test.waveforms), expected)
+    path = tmp_path / "ranging.joblib"
+    joblib.dump(ranging, path)
+    np.testing.assert_array_equal(joblib.load(path).predict(test.waveforms), expected)
+    # Memory-mapped, read-only fitted arrays (the filter's sections included).
+    mapped = joblib.load(path, mmap_mode="r")
+    assert not mapped.named_steps["bandpass"].sos_.flags.writeable
+    np.testing.assert_array_equal(mapped.predict(test.waveforms), expected)
+
+
+def test_grid_search_over_filter_and_window(data):
+    train, test = data
+    grid = {"bandpass__low": [2e5, 3e5], "tof__window_margin": [3e-6, 5e-6]}
+    search = GridSearchCV(
+        make_ranging_pipeline(train.fs),
+        grid,
+        scoring="neg_mean_absolute_error",
+        cv=KFold(3, shuffle=True, random_state=0),
+    ).fit(train.waveforms, train.distance)
+    scores = search.cv_results_["mean_test_score"]
+    assert scores.shape == (4,)
+    assert np.all(np.isfinite(scores))
+    assert -scores.max() < 0.05  # mm mean absolute error
+    assert search.best_params_["bandpass__low"] in grid["bandpass__low"]
+    assert search.best_params_["tof__window_margin"] in grid["tof__window_margin"]
+    assert search.best_score_ == scores.max()
+    best = search.best_estimator_
+    assert best.get_params()["bandpass__low"] == search.best_params_["bandpass__low"]
+    assert np.abs(search.predict(test.waveforms) - test.distance).max() < 0.05
+
+
+def test_cross_val_score(data):
+    train, _ = data
+    scores = cross_val_score(
+        make_ranging_pipeline(train.fs),
+        train.waveforms,
+        train.distance,
+        scoring="neg_mean_absolute_error",
+        cv=KFold(3, shuffle=True, random_state=1),
+    )
+    assert scores.shape == (3,)
+    assert np.all((-scores > 0) & (-scores < 0.05)), scores
+
+
+def test_glass_slide_falls_back_to_us():
+    train = make_ranging("glass_slide", random_state=0)
+    test = make_ranging("glass_slide", random_state=1)
+    glass = make_ranging_pipeline(train.fs)
+    with pytest.warns(UserWarning, match="Column 0 has no readings"):
+        glass.fit(train.waveforms, train.distance)
+    Z = glass.transform(test.waveforms)
+    assert np.all(np.isnan(Z[:, 0]))  # d_oa: glass gives no OA echo
+    assert np.all(np.isfinite(Z[:, 1:]))
+    np.testing.assert_allclose(Z[:, 2], Z[:, 1])  # d is d_us
+    d = glass.predict(test.waveforms)
+    assert np.all(np.isfinite(d))
+    assert np.abs(d - test.distance).max() < 0.2  # mm
+
+
+# -------------------------------------------------------------- average_shots
+
+
+def test_average_shots_groups():
+    X = np.array([[0.0, 2.0], [5.0, 5.0], [2.0, 4.0], [1.0, 0.0], [3.0, 1.0]])
+    averaged, labels, counts = average_shots(X, [7.5, 6.0, 7.5, 6.0, 7.5])
+    np.testing.assert_array_equal(labels, [6.0, 7.5])
+    np.testing.assert_array_equal(counts, [2, 3])
+    np.testing.assert_allclose(averaged, [[3.0, 2.5], [5.0 / 3, 7.0 / 3]])
+
+
+def test_average_shots_lowers_noise_by_sqrt_n():
+    rng = np.random.default_rng(0)
+    n_groups, n_shots, n_t = 20, 16, 500
+    noise = rng.standard_normal((n_groups * n_shots, n_t))
+    averaged, labels, counts = average_shots(
+        noise, np.repeat(np.arange(n_groups), n_shots)
+    )
+    np.testing.assert_array_equal(labels, np.arange(n_groups))
+    assert averaged.shape == (n_groups, n_t)
+    assert np.all(counts == n_shots)
+    assert averaged.std() == pytest.approx(1 / np.sqrt(n_shots), rel=0.05)
+
+
+@pytest.mark.parametrize("groups", [[1, 1], [[1, 1, 2]], [1, 1, 2, 2]])
+def test_average_shots_group_mismatch_raises(groups):
+    X = np.zeros((3, 4))
+    with pytest.raises(
+        ValueError,
+        match=r"groups must have one label per waveform: got .* labels for 3",
+    ):
+        average_shots(X, groups)

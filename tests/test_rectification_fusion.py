@@ -1,0 +1,267 @@
+"""Tests of the ToF → distance rectifier, the modality fusion and the rectified
+ranging accuracy against commanded distances (paper §V-A/B)."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pdm2learn.datasets import make_ranging
+from pdm2learn.fusion import ModalityFusion
+from pdm2learn.pipeline import make_ranging_pipeline
+from pdm2learn.rectification import PolynomialRectifier
+
+# A made-up but realistic calibration: d = a t² + b t + c (mm, t in s).
+TRUE_COEF = np.array([2.0e7, 3.3e5, -16.0])
+GRID = np.arange(6.0, 16.01, 1.0)  # commanded distances, mm
+
+
+def _tof_of(distance, coef=TRUE_COEF):
+    """Invert the quadratic: the ToF (s) that reads ``distance`` (mm)."""
+    a, b, c = coef
+    return (-b + np.sqrt(b * b - 4 * a * (c - distance))) / (2 * a)
+
+
+# ------------------------------------------------------ PolynomialRectifier
+
+
+def test_recovers_a_known_quadratic_exactly():
+    t = _tof_of(GRID)
+    rectifier = PolynomialRectifier().fit(t[:, None], GRID)
+    np.testing.assert_allclose(rectifier.coef_[0], TRUE_COEF, rtol=1e-6)
+    # Highest power first: np.polyval reproduces transform.
+    t_new = np.linspace(t.min(), t.max(), 7)
+    d_new = rectifier.transform(t_new[:, None])[:, 0]
+    np.testing.assert_allclose(d_new, np.polyval(TRUE_COEF, t_new), atol=1e-9)
+    np.testing.assert_allclose(d_new, np.polyval(rectifier.coef_[0], t_new), atol=1e-12)
+    assert rectifier.residual_std_[0] < 1e-9
+
+
+def test_coef_order_is_highest_power_first():
+    t = np.array([60e-6, 70e-6, 80e-6, 90e-6])
+    rectifier = PolynomialRectifier(degree=1).fit(t[:, None], 343e3 * t - 16.6)
+    slope, intercept = rectifier.coef_[0]
+    assert slope == pytest.approx(343e3)
+    assert intercept == pytest.approx(-16.6)
+
+
+def test_coef_covariance_shape_and_calibration():
+    rng = np.random.default_rng(0)
+    t = np.repeat(_tof_of(GRID), 3)
+    d = np.polyval(TRUE_COEF, t)
+    X = np.column_stack([t, t])
+    noise = 0.01  # mm
+    coefs, covariances = [], []
+    for _ in range(300):
+        y = d + noise * rng.standard_normal(d.size)
+        # Unit weights: an ordinary least-squares fit of known noise.
+        fit = PolynomialRectifier().fit(X, y, sample_weight=np.ones_like(y))
+        coefs.append(fit.coef_[0])
+        covariances.append(fit.coef_covariance_[0])
+    assert fit.coef_.shape == (2, 3)
+    assert fit.coef_covariance_.shape == (2, 3, 3)
+    cov = fit.coef_covariance_[0]
+    np.testing.assert_allclose(cov, cov.T, rtol=1e-10)
+    # Positive definite, seen through the correlation matrix (the raw entries
+    # span ~20 orders of magnitude).
+    scale = np.sqrt(np.diag(cov))
+    assert np.all(np.linalg.eigvalsh(cov / np.outer(scale, scale)) > 0)
+    # The reported covariance is the spread of the coefficients over draws.
+    empirical = np.cov(np.array(coefs).T)
+    mean_reported = np.mean(covariances, axis=0)
+    np.testing.assert_allclose(np.diag(mean_reported), np.diag(empirical), rtol=0.2)
+
+
+def test_repeat_variance_weights_down_weight_a_noisy_distance():
+    rng = np.random.default_rng(1)
+    distance = np.repeat(GRID, 4)
+    t = _tof_of(distance)
+    t_measured = t + 1e-9 * rng.standard_normal(t.size)
+    # One noisy distance, whose four readings scatter by ~180 ns about a mean
+    # 200 ns off the line: enough to pull an unweighted fit.
+    t_measured[distance == GRID[-1]] += np.array([400e-9, 100e-9, 300e-9, 0.0])
+    weighted = PolynomialRectifier().fit(t_measured[:, None], distance)
+    unweighted = PolynomialRectifier().fit(
+        t_measured[:, None], distance, sample_weight=np.ones(distance.size)
+    )
+    t_true = _tof_of(GRID)[:, None]
+    error_weighted = np.abs(weighted.transform(t_true)[:, 0] - GRID).max()
+    error_unweighted = np.abs(unweighted.transform(t_true)[:, 0] - GRID).max()
+    assert error_weighted < 0.2 * error_unweighted, (error_weighted, error_unweighted)
+    assert error_unweighted > 0.02  # mm: the noisy distance does pull
+    assert error_weighted < 0.005  # mm
+    # The default weights are the inverse variance of the repeats.
+    variance = {g: np.var(t_measured[distance == g], ddof=1) for g in GRID}
+    explicit = PolynomialRectifier().fit(
+        t_measured[:, None],
+        distance,
+        sample_weight=np.array([1.0 / variance[g] for g in distance]),
+    )
+    np.testing.assert_allclose(weighted.coef_, explicit.coef_, rtol=1e-8)
+
+
+def test_nan_passes_through_and_is_left_out_of_the_fit():
+    rng = np.random.default_rng(2)
+    distance = np.repeat(GRID, 3)
+    t = _tof_of(distance) + 5e-9 * rng.standard_normal(distance.size)
+    X = np.column_stack([t, t + 1e-6])
+    missing = np.zeros(distance.size, bool)
+    missing[[1, 7, 8, 20]] = True
+    X[missing, 0] = np.nan
+    rectifier = PolynomialRectifier().fit(X, distance)
+    alone = PolynomialRectifier().fit(X[~missing, :1], distance[~missing])
+    np.testing.assert_allclose(rectifier.coef_[0], alone.coef_[0], rtol=1e-12)
+    out = rectifier.transform(X)
+    assert np.all(np.isnan(out[missing, 0]))
+    assert np.all(np.isfinite(out[~missing, 0]))
+    assert np.all(np.isfinite(out[:, 1]))
+    assert np.abs(out[:, 1] - distance).max() < 0.01
+
+
+def test_all_nan_training_column_warns_and_outputs_nan():
+    t = _tof_of(GRID)
+    X = np.column_stack([np.full_like(t, np.nan), t])
+    with pytest.warns(
+        UserWarning, match="Column 0 has no readings in the training data"
+    ):
+        rectifier = PolynomialRectifier().fit(X, GRID)
+    assert np.all(np.isnan(rectifier.coef_[0]))
+    out = rectifier.transform(np.column_stack([t, t]))
+    assert np.all(np.isnan(out[:, 0]))
+    np.testing.assert_allclose(out[:, 1], GRID, atol=1e-9)
+
+
+def test_too_few_distinct_distances_raises():
+    t = _tof_of(np.array([8.0, 8.0, 9.0, 9.0]))
+    with pytest.raises(
+        ValueError,
+        match=r"A degree-2 polynomial needs readings at 3 or more distinct distances, "
+        r"but column 0 has 2 distinct distance\(s\) \(4 sample\(s\)\); record more "
+        "distances or lower degree",
+    ):
+        PolynomialRectifier().fit(t[:, None], [8.0, 8.0, 9.0, 9.0])
+    # Counted per column, on that column's readings only.
+    X = np.column_stack([_tof_of(GRID), _tof_of(GRID)])
+    X[2:, 1] = np.nan
+    with pytest.raises(ValueError, match="column 1 has 2 distinct"):
+        PolynomialRectifier().fit(X, GRID)
+    with pytest.raises(ValueError, match="degree must be a non-negative integer"):
+        PolynomialRectifier(degree=1.5).fit(X[:, :1], GRID)
+
+
+def test_feature_names_map_tof_to_distance():
+    t = _tof_of(GRID)
+    frame = pd.DataFrame({"tof_oa": t, "tof_us": t})
+    rectifier = PolynomialRectifier().fit(frame, GRID)
+    assert list(rectifier.get_feature_names_out()) == ["d_oa", "d_us"]
+    out = rectifier.set_output(transform="pandas").transform(frame)
+    assert list(out.columns) == ["d_oa", "d_us"]
+    plain = PolynomialRectifier().fit(np.column_stack([t, t]), GRID)
+    assert list(plain.get_feature_names_out()) == ["d_x0", "d_x1"]
+
+
+# ------------------------------------------------------------ ModalityFusion
+
+
+def test_fusion_inverse_variance_weighting():
+    fusion = ModalityFusion(variances=[0.01, 0.04]).fit([[10.0, 10.0]], [10.0])
+    # Weights 100 and 25: (100·10 + 25·10.5) / 125 = 10.1.
+    assert fusion.predict([[10.0, 10.5]]) == pytest.approx([10.1])
+    assert fusion.predict([[9.0, 11.0]]) == pytest.approx([(100 * 9 + 25 * 11) / 125])
+
+
+def test_fusion_measures_the_variances_in_fit():
+    y = np.array([8.0, 9.0, 10.0, 11.0])
+    error = np.array([[0.1, 0.2], [-0.1, -0.2], [0.1, -0.2], [-0.1, 0.2]])
+    X = y[:, None] + error
+    X[0, 1] = np.nan  # left out of that modality's error
+    fusion = ModalityFusion().fit(X, y)
+    np.testing.assert_allclose(fusion.variances_, [0.01, 0.04])
+    np.testing.assert_allclose(fusion.predict([[10.0, 10.5]]), [10.1])
+
+
+def test_fusion_falls_back_and_is_nan_without_readings():
+    fusion = ModalityFusion(variances=[0.01, 0.04]).fit([[10.0, 10.0]], [10.0])
+    X = np.array([[np.nan, 9.0], [12.0, np.nan], [np.nan, np.nan]])
+    np.testing.assert_array_equal(fusion.predict(X), [9.0, 12.0, np.nan])
+    out = fusion.transform(X)
+    assert out.shape == (3, 3)
+    np.testing.assert_array_equal(out[:, :2], X)
+    np.testing.assert_array_equal(out[:, 2], [9.0, 12.0, np.nan])
+
+
+def test_fusion_with_a_modality_exact_in_training_stays_finite():
+    # Zero training error (e.g. a quadratic through three distances) must not
+    # turn the inverse-variance weighted sum into inf.
+    fusion = ModalityFusion().fit([[10.0, 10.2], [11.0, 11.1]], [10.0, 11.0])
+    fused = fusion.predict([[10.0, 10.2], [np.nan, 11.1], [11.0, np.nan]])
+    np.testing.assert_allclose(fused, [10.0, 11.1, 11.0])
+
+
+def test_fusion_modality_never_seen_in_training_gets_no_weight():
+    y = np.array([8.0, 9.0, 10.0])
+    X = np.column_stack([np.full(3, np.nan), y + 0.1])
+    fusion = ModalityFusion().fit(X, y)
+    assert fusion.variances_[0] == np.inf
+    assert fusion.predict([[5.0, 9.0]]) == pytest.approx([9.0])
+
+
+def test_fusion_feature_names():
+    frame = pd.DataFrame({"d_oa": [10.0, 11.0], "d_us": [10.2, 11.1]})
+    fusion = ModalityFusion().fit(frame, [10.0, 11.0])
+    assert list(fusion.get_feature_names_out()) == ["d_oa", "d_us", "d"]
+    out = fusion.set_output(transform="pandas").transform(frame)
+    assert list(out.columns) == ["d_oa", "d_us", "d"]
+
+
+@pytest.mark.parametrize(
+    "variances", [[0.01], [0.01, 0.0], [0.01, -1.0], [0.01, np.nan], [0.1, 0.1, 0.1]]
+)
+def test_fusion_variances_validation(variances):
+    with pytest.raises(
+        ValueError,
+        match=r"variances must be 2 positive numbers \(mm²\), one per modality, got",
+    ):
+        ModalityFusion(variances=variances).fit([[10.0, 10.0]], [10.0])
+
+
+def test_fusion_all_nan_training_raises():
+    with pytest.raises(
+        ValueError, match="No modality responded in any training sample"
+    ):
+        ModalityFusion().fit([[np.nan, np.nan], [np.nan, np.nan]], [8.0, 9.0])
+
+
+# ---------------------------------------------- acceptance: rectified ranging
+
+DISTANCES = np.arange(6, 18.01, 0.5)
+
+
+@pytest.fixture(scope="module")
+def rectified_deviation():
+    """Rectified deviation (mm) from the commanded distance on an independent
+    draw: OA from the aluminium block, US from the glass slide (§V-A/B)."""
+    deviation = {}
+    for target, column in [("aluminium_block", 0), ("glass_slide", 1)]:
+        train = make_ranging(target, distances=DISTANCES, random_state=0)
+        test = make_ranging(target, distances=DISTANCES, random_state=1)
+        ranging = make_ranging_pipeline(train.fs)
+        if target == "glass_slide":
+            with pytest.warns(UserWarning, match="no readings in the training data"):
+                ranging.fit(train.waveforms, train.distance)
+        else:
+            ranging.fit(train.waveforms, train.distance)
+        d = ranging.transform(test.waveforms)[:, column]
+        deviation[target] = (test.distance, d - test.distance)
+    return deviation
+
+
+@pytest.mark.parametrize(
+    ("target", "bound"), [("aluminium_block", 0.16), ("glass_slide", 0.2)]
+)
+def test_rectified_deviation_over_the_range(rectified_deviation, target, bound):
+    distance, deviation = rectified_deviation[target]
+    assert distance.min() == 6.0 and distance.max() == 18.0
+    assert np.all(np.isfinite(deviation))
+    assert np.abs(deviation).max() < bound, np.abs(deviation).max()
+    inside = (distance >= 8) & (distance <= 12.5)
+    assert np.abs(deviation[inside]).max() < 0.05, np.abs(deviation[inside]).max()
