@@ -1,9 +1,8 @@
 # `make demo` and `make test` each create .venv and install what they need.
-# The install step is keyed on pyproject.toml, so a second run skips it.
+# Installs are keyed on pyproject.toml, so a second run skips them.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-STAMP := $(VENV)/.installed
 
 .PHONY: demo test lint bench clean
 
@@ -11,21 +10,26 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-$(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e ".[dev,bench]"
-	touch $(STAMP)
+$(VENV)/.dev: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	touch $@
 
-demo: $(STAMP)
+$(VENV)/.bench: pyproject.toml $(VENV)/.dev
+	$(BIN)/python -m pip install --quiet -e ".[dev,bench]"
+	touch $@
+
+demo: $(VENV)/.dev
 	$(BIN)/pdm2 demo --output-dir demo-output
 
-test: $(STAMP)
+test: $(VENV)/.dev
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -n 2 -q tests pdm2learn --doctest-modules
 
-lint: $(STAMP)
+lint: $(VENV)/.dev
 	$(BIN)/ruff check .
 
-bench: $(STAMP)
+bench: $(VENV)/.bench
+	$(BIN)/python benchmarks/bench_subsample.py
 	$(BIN)/python benchmarks/bench_tof.py
 
 clean:
