@@ -3,8 +3,9 @@
 import numbers
 
 import numpy as np
+from sklearn.utils.validation import validate_data
 
-__all__ = ["check_fs", "squeeze_channel"]
+__all__ = ["check_fs", "squeeze_channel", "validate_for_transform"]
 
 
 def check_fs(fs):
@@ -45,3 +46,29 @@ def squeeze_channel(X):
             f"{ndim}-D input of shape {X.shape}."
         )
     return X
+
+
+def validate_for_transform(estimator, X, *, allow_nan=False, **check_params):
+    """``validate_data(estimator, X, reset=False, ...)`` for the per-shot path.
+
+    scikit-learn's array checks cost about 0.15 ms a call, a large share of a
+    single shot's latency budget across four pipeline steps. A 2-D float
+    ``ndarray`` that already passes them (non-empty; finite, or NaN allowed
+    when ``allow_nan``) only has its feature count and names checked; any other
+    input gets the full checks, with their messages.
+    """
+    if (
+        type(X) is np.ndarray
+        and X.ndim == 2
+        and X.dtype in (np.float64, np.float32)
+        and X.size > 0
+        and (not np.isinf(X).any() if allow_nan else np.isfinite(X).all())
+    ):
+        return validate_data(estimator, X, reset=False, skip_check_array=True)
+    return validate_data(
+        estimator,
+        X,
+        reset=False,
+        ensure_all_finite="allow-nan" if allow_nan else True,
+        **check_params,
+    )

@@ -8,6 +8,8 @@ from sklearn.utils.validation import (
     validate_data,
 )
 
+from pdm2learn._validation import validate_for_transform
+
 __all__ = ["ModalityFusion"]
 
 
@@ -101,7 +103,7 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
             responded.
         """
         check_is_fitted(self)
-        X = validate_data(self, X, reset=False, ensure_all_finite="allow-nan")
+        X = validate_for_transform(self, X, allow_nan=True)
         # Precisions relative to the best modality, in [0, 1]: 1 / variance
         # overflows the weighted sum for a modality that was exact in training
         # (its variance is floored at the smallest float).
@@ -126,7 +128,7 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
             The input columns followed by the fused distance ``d`` in mm.
         """
         fused = self.predict(X)
-        X = validate_data(self, X, reset=False, ensure_all_finite="allow-nan")
+        X = validate_for_transform(self, X, allow_nan=True)
         return np.column_stack([X, fused])
 
     def get_feature_names_out(self, input_features=None):

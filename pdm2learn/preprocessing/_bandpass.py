@@ -5,7 +5,7 @@ from scipy import signal
 from sklearn.base import BaseEstimator, OneToOneFeatureMixin, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from pdm2learn._validation import check_fs, squeeze_channel
+from pdm2learn._validation import check_fs, squeeze_channel, validate_for_transform
 
 __all__ = ["BandPassFilter"]
 
@@ -103,8 +103,8 @@ class BandPassFilter(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         check_is_fitted(self)
         X = X if hasattr(X, "ndim") else np.asarray(X)
         three_d = X.ndim == 3
-        X = validate_data(
-            self, squeeze_channel(X), reset=False, dtype=[np.float64, np.float32]
+        X = validate_for_transform(
+            self, squeeze_channel(X), dtype=[np.float64, np.float32]
         )
         out = _filtfilt(self.sos_, self.zi_, X).astype(X.dtype, copy=False)
         return out[:, None, :] if three_d else out

@@ -11,6 +11,8 @@ from sklearn.utils.validation import (
     validate_data,
 )
 
+from pdm2learn._validation import validate_for_transform
+
 __all__ = ["PolynomialRectifier"]
 
 
@@ -136,7 +138,7 @@ class PolynomialRectifier(TransformerMixin, BaseEstimator):
             Distance in mm per modality.
         """
         check_is_fitted(self)
-        X = validate_data(self, X, reset=False, ensure_all_finite="allow-nan")
+        X = validate_for_transform(self, X, allow_nan=True)
         out = np.empty_like(X, dtype=float)
         for j, coef in enumerate(self.coef_):
             out[:, j] = np.polyval(coef, X[:, j])

@@ -9,13 +9,13 @@ from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.parallel import Parallel, delayed
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from pdm2learn._validation import check_fs, squeeze_channel
+from pdm2learn._validation import check_fs, squeeze_channel, validate_for_transform
 from pdm2learn.tof._discovery import ROUND_TRIPS, find_arrival_line, learn_template
 from pdm2learn.tof._peak import SUBSAMPLE_METHODS, refine_peak
 
 __all__ = ["CrossCorrelationToF"]
 
-_CHUNK = 2048  # waveforms correlated per FFT batch: keeps buffers in cache-sized MB
+_CHUNK = 256  # waveforms per FFT batch: its complex buffers (~2 MB) stay in cache
 
 
 class CrossCorrelationToF(TransformerMixin, BaseEstimator):
@@ -275,8 +275,8 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
 
     def _estimate(self, X):
         check_is_fitted(self)
-        waveforms = validate_data(
-            self, squeeze_channel(X), reset=False, dtype=[np.float64, np.float32]
+        waveforms = validate_for_transform(
+            self, squeeze_channel(X), dtype=[np.float64, np.float32]
         )
         if waveforms.shape[0] <= _CHUNK:  # one batch: skip the thread pool
             return self._estimate_chunk(waveforms)
@@ -396,14 +396,22 @@ class _Kernel(NamedTuple):
     stop: int
     template: np.ndarray
     n_fft: int
-    spectrum: np.ndarray  # conjugate spectrum of the template at n_fft
+    spectrum: np.ndarray  # analytic-signal filter: conj(template spectrum) × gain
     half_period: int  # half a carrier cycle, in samples
     noise_gain: float  # correlation noise / waveform noise
 
     @classmethod
     def build(cls, template, start, stop, noise_gain):
-        n_fft = fft.next_fast_len(stop - start + template.size, real=True)
-        spectrum = np.conj(fft.rfft(template, n_fft))
+        # Lags up to length - m never wrap once n_fft >= the window length.
+        n_fft = fft.next_fast_len(stop - start, real=True)
+        # Single precision for the correlation: its rounding (< 1 ps in ToF) is
+        # far below the Cramér–Rao bound, and it halves the FFT's memory traffic.
+        spectrum = np.conj(fft.rfft(template, n_fft)).astype(np.complex64)
+        # The analytic signal doubles positive frequencies; the Nyquist bin is its
+        # own negative frequency. Folded in here, not applied per call.
+        spectrum[1:] *= 2.0
+        if n_fft % 2 == 0:
+            spectrum[-1] *= 0.5
         half_period = _carrier_half_period(template)
         return cls(start, stop, template, n_fft, spectrum, half_period, noise_gain)
 
@@ -414,7 +422,7 @@ class _Kernel(NamedTuple):
         start to the template's first sample), the normalised correlation and
         the matched-filter SNR in dB.
         """
-        segment = np.asarray(waveforms[:, self.start : self.stop], dtype=np.float64)
+        segment = np.asarray(waveforms[:, self.start : self.stop], dtype=np.float32)
         n, length = segment.shape
         m = self.template.size
         n_lags = length - m + 1
@@ -422,10 +430,7 @@ class _Kernel(NamedTuple):
         # frequencies doubled) gives the carrier (real part) and envelope (modulus).
         spectrum = fft.rfft(segment, self.n_fft, axis=1)
         spectrum *= self.spectrum
-        spectrum[:, 1:] *= 2.0
-        if self.n_fft % 2 == 0:
-            spectrum[:, -1] *= 0.5  # the Nyquist bin is its own negative frequency
-        analytic = fft.ifft(spectrum, self.n_fft, axis=1)[:, :n_lags]
+        analytic = fft.ifft(spectrum, self.n_fft, axis=1, overwrite_x=True)[:, :n_lags]
         carrier = analytic.real
         envelope = np.abs(analytic)
         if allowed is not None:
@@ -440,15 +445,16 @@ class _Kernel(NamedTuple):
         around = np.clip(coarse[:, None] + np.arange(-h, h + 1), 0, n_lags - 1)
         peak = around[rows, np.argmax(carrier[rows[:, None], around], axis=1)]
         neighbours = np.clip(peak[:, None] + np.arange(-1, 2), 0, n_lags - 1)
-        left, centre, right = carrier[rows[:, None], neighbours].T
+        left, centre, right = carrier[rows[:, None], neighbours].T.astype(np.float64)
         inner = (peak > 0) & (peak < n_lags - 1)
         offset = np.where(inner, refine_peak(left, centre, right, subsample), 0.0)
         # Pulse energy at the chosen lag, for the normalised correlation.
         gather = segment[rows[:, None], peak[:, None] + np.arange(m)]
-        local = np.sqrt(np.einsum("ij,ij->i", gather, gather))
+        local = np.sqrt(np.einsum("ij,ij->i", gather, gather, dtype=np.float64))
         # Noise left in the window once the matched pulse is projected out,
         # scaled to the correlation's noise floor by the gain measured in fit.
-        energy = np.einsum("ij,ij->i", segment, segment)
+        # In double precision: it nearly cancels against the pulse energy.
+        energy = np.einsum("ij,ij->i", segment, segment, dtype=np.float64)
         noise = np.sqrt(np.maximum(energy - centre**2, 0.0) / max(length - 1, 1))
         with np.errstate(divide="ignore", invalid="ignore"):
             quality = np.where(local > 0, centre / local, 0.0)
