@@ -7,6 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
+from pdm2learn.calibration._cli import add_calibrate_parser, add_reconstruct_parser
+from pdm2learn.hardware._cli import add_emulate_parser, add_scan_parser
+
 __all__ = ["main"]
 
 _DEPTH_OF_FOCUS = (8.0, 12.5)  # mm, paper §V-B
@@ -67,8 +70,13 @@ def _demo(args):
 
 
 def _plugins(args):
-    from pdm2learn.plugins import STAGES, describe
+    from pdm2learn.plugins import STAGES, describe, load_all
 
+    if args.check:
+        # Importing each plugin reports a broken one as a warning naming its package.
+        warnings.simplefilter("always", RuntimeWarning)
+        for stage in STAGES:
+            load_all(stage)
     for stage in STAGES:
         print(f"{stage}:")
         rows = describe(stage)
@@ -95,7 +103,14 @@ def build_parser():
     plugins = commands.add_parser(
         "plugins", help="list the installed methods per stage"
     )
+    plugins.add_argument(
+        "--check", action="store_true", help="import every plugin, reporting failures"
+    )
     plugins.set_defaults(run=_plugins)
+    add_calibrate_parser(commands)
+    add_reconstruct_parser(commands)
+    add_scan_parser(commands)
+    add_emulate_parser(commands)
     return parser
 
 

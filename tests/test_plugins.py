@@ -163,7 +163,9 @@ def test_load_all_skips_broken_plugin_with_warning(install):
 
     with pytest.warns(RuntimeWarning, match=r"mypkg 1\.0.*ModuleNotFoundError"):
         loaded = load_all("calibrators")
-    assert list(loaded) == ["good"]
+    # The built-in calibrators load too; only the broken plugin is left out.
+    assert "good" in loaded
+    assert "broken" not in loaded
     assert loaded["good"].__name__ == "Scale"
 
 
@@ -177,16 +179,17 @@ def test_non_estimator_plugin_is_rejected(install, target):
 
 def test_unknown_name_lists_known_names(install):
     install(
-        {"pdm2learn.reconstructors": {"alpha": "m:A", "beta": "m:B"}},
+        {"pdm2learn.sources": {"alpha": "m:A", "beta": "m:B"}},
         {},
     )
 
+    # No built-in source is registered, so the known names are exactly these.
     with pytest.raises(
         ValueError,
-        match=r"Unknown pdm2learn\.reconstructors plugin 'gamma'; "
+        match=r"Unknown pdm2learn\.sources plugin 'gamma'; "
         r"known: 'alpha', 'beta'\..*entry-points",
     ):
-        load("reconstructors", "gamma")
+        load("sources", "gamma")
 
 
 @pytest.mark.parametrize("func", [available, describe, load_all])

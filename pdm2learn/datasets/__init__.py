@@ -1,5 +1,17 @@
 """Dataset generators on the virtual sensor, in the style of ``sklearn.datasets``."""
 
+from pdm2learn.datasets._calibration import make_calibration
+from pdm2learn.datasets._objects import make_object_scan
 from pdm2learn.datasets._ranging import make_ranging
+from pdm2learn.datasets._scan import load_scan, save_scan
+from pdm2learn.datasets._ts import load_ts, save_ts
 
-__all__ = ["make_ranging"]
+__all__ = [
+    "load_scan",
+    "load_ts",
+    "make_calibration",
+    "make_object_scan",
+    "make_ranging",
+    "save_scan",
+    "save_ts",
+]

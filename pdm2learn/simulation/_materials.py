@@ -140,6 +140,18 @@ def _catalogue():
                  acoustic_loss=200.0),
         Material("black_foam", 30, 300, 0.03, 1.0e6, 0.035, 1400.0, porosity=0.97,
                  tortuosity=1.05),
+        # Calibration rig and household objects (issue #4). Pencil lead is a
+        # graphite–clay composite; white paperboard and apple flesh scatter
+        # 532 nm light but absorb little of it; the bottle and box are clear.
+        Material("graphite", 1900, 2600, 0.20, 1.0e7, 10.0, 710.0,
+                 acoustic_loss=20.0),
+        Material("glass_bottle", 2500, 5600, 0.04, 1.0, 1.0, 840.0, thickness=3.0,
+                 acoustic_loss=0.5),
+        Material("polypropylene", 905, 2500, 0.05, 5.0, 0.22, 1900.0,
+                 thickness=1.0, acoustic_loss=50.0),
+        Material("paperboard", 700, 2000, 0.75, 200.0, 0.05, 1400.0, thickness=0.5,
+                 acoustic_loss=100.0),
+        Material("apple", 840, 1500, 0.30, 300.0, 0.51, 3600.0, acoustic_loss=30.0),
     ]  # fmt: skip
     return {m.name: m for m in entries}
 

@@ -1,0 +1,181 @@
+"""pdm2learn's BOSSEnsemble against aeon's and sktime's, side by side.
+
+Every (implementation, dataset) pair runs in a fresh Python process, so the
+first fit pays what a user's first call pays (imports are done before the
+clock starts; numba JIT compilation is not). Measured per run: the first fit,
+a second fit (warm), predict, accuracy on the official test split, and the
+peak resident memory of the process above its level just before the first
+fit. Datasets: the UCR sets shipped inside the sktime package (GunPoint,
+ArrowHead, ItalyPowerDemand; read locally, nothing downloaded) and a synthetic
+200 × 427 six-class set. All with ``n_jobs=1`` unless the row says otherwise.
+
+Run::
+
+    .venv/bin/python benchmarks/bench_boss.py           # everything (minutes)
+    .venv/bin/python benchmarks/bench_boss.py --quick   # ours + aeon, two sets
+"""
+
+import argparse
+import json
+import pathlib
+import resource
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+DATASETS = ("GunPoint", "ArrowHead", "ItalyPowerDemand", "Synthetic6")
+IMPLEMENTATIONS = ("pdm2learn", "pdm2learn-n_jobs=2", "aeon", "sktime")
+
+
+def _synthetic(seed=0, n_train=200, n_test=200, n=427, n_classes=6):
+    """Six classes of noisy bumps and tones, at random shifts."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n)
+
+    def draw(count):
+        y = rng.integers(0, n_classes, count)
+        X = 0.4 * rng.normal(size=(count, n))
+        for i, label in enumerate(y):
+            centre = rng.uniform(0.2, 0.8) * n
+            width = 10 + 6 * (label % 3)
+            envelope = np.exp(-0.5 * ((t - centre) / width) ** 2)
+            frequency = 0.03 if label < 3 else 0.08
+            X[i] += 2 * envelope * np.cos(2 * np.pi * frequency * (t - centre))
+        return X, y.astype(str)
+
+    X_train, y_train = draw(n_train)
+    X_test, y_test = draw(n_test)
+    return X_train, y_train, X_test, y_test
+
+
+def _load(name):
+    if name == "Synthetic6":
+        return _synthetic()
+    import sktime
+
+    from pdm2learn.datasets import load_ts
+
+    root = pathlib.Path(sktime.__file__).parent / "datasets" / "data" / name
+    X_train, y_train = load_ts(root / f"{name}_TRAIN.ts")
+    X_test, y_test = load_ts(root / f"{name}_TEST.ts")
+    return X_train, y_train, X_test, y_test
+
+
+def _estimator(implementation):
+    if implementation.startswith("pdm2learn"):
+        from pdm2learn.classification import BOSSEnsemble
+
+        n_jobs = 2 if implementation.endswith("=2") else None
+        return BOSSEnsemble(random_state=0, n_jobs=n_jobs), False
+    if implementation == "aeon":
+        from aeon.classification.dictionary_based import BOSSEnsemble
+
+        return BOSSEnsemble(random_state=0, n_jobs=1), True
+    from sktime.classification.dictionary_based import BOSSEnsemble
+
+    return BOSSEnsemble(random_state=0, n_jobs=1), True
+
+
+def _rss_mb():
+    with open("/proc/self/status") as status:
+        for line in status:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def worker(implementation, name):
+    """Measure one pair in this process and print a JSON line."""
+    X_train, y_train, X_test, y_test = _load(name)
+    estimator, three_d = _estimator(implementation)
+    if three_d:
+        X_train, X_test = X_train[:, None, :], X_test[:, None, :]
+    before = _rss_mb()
+    start = time.perf_counter()
+    estimator.fit(X_train, y_train)
+    first_fit = time.perf_counter() - start
+    start = time.perf_counter()
+    predicted = estimator.predict(X_test)
+    first_predict = time.perf_counter() - start
+    start = time.perf_counter()
+    estimator.fit(X_train, y_train)
+    warm_fit = time.perf_counter() - start
+    start = time.perf_counter()
+    estimator.predict(X_test)
+    warm_predict = time.perf_counter() - start
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(
+        json.dumps(
+            {
+                "first_fit": first_fit,
+                "first_predict": first_predict,
+                "warm_fit": warm_fit,
+                "warm_predict": warm_predict,
+                "accuracy": float(np.mean(np.asarray(predicted) == y_test)),
+                "peak_mb": peak - before,
+            }
+        )
+    )
+
+
+def _run(implementation, name, timeout):
+    command = [sys.executable, __file__, "--worker", implementation, name]
+    try:
+        done = subprocess.run(
+            command, capture_output=True, text=True, timeout=timeout, check=False
+        )
+    except subprocess.TimeoutExpired:
+        return {"error": f"timeout > {timeout} s"}
+    lines = [line for line in done.stdout.splitlines() if line.startswith("{")]
+    if done.returncode != 0 or not lines:
+        last = (done.stderr.strip().splitlines() or ["no output"])[-1]
+        return {"error": last[:60]}
+    return json.loads(lines[-1])
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--worker", nargs=2, metavar=("IMPL", "DATASET"))
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--timeout", type=float, default=900.0)
+    args = parser.parse_args()
+    if args.worker:
+        worker(*args.worker)
+        return
+    datasets = DATASETS[::2] if args.quick else DATASETS
+    implementations = IMPLEMENTATIONS[:3] if args.quick else IMPLEMENTATIONS
+    header = (
+        f"{'dataset':<17}{'implementation':<20}{'1st fit s':>10}{'1st pred':>10}"
+        f"{'warm fit':>10}{'warm pred':>10}{'acc':>8}{'peak MB':>9}{'speed-up':>9}"
+    )
+    print(header)
+    print("-" * len(header))
+    for name in datasets:
+        results = {impl: _run(impl, name, args.timeout) for impl in implementations}
+        ours = results["pdm2learn"]
+        for impl, r in results.items():
+            if "error" in r:
+                print(f"{name:<17}{impl:<20}  failed: {r['error']}")
+                continue
+            total = r["first_fit"] + r["first_predict"]
+            ratio = (
+                total / (ours["first_fit"] + ours["first_predict"])
+                if "error" not in ours
+                else float("nan")
+            )
+            print(
+                f"{name:<17}{impl:<20}{r['first_fit']:>10.2f}"
+                f"{r['first_predict']:>10.2f}{r['warm_fit']:>10.2f}"
+                f"{r['warm_predict']:>10.2f}{r['accuracy']:>8.3f}"
+                f"{r['peak_mb']:>9.0f}{ratio:>8.1f}x"
+            )
+    print(
+        "\nspeed-up = (first fit + first predict) of the row / that of pdm2learn "
+        "(n_jobs=1); peak MB = peak RSS above the RSS before the first fit."
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,7 @@
+"""Calibration of the beam direction and the turntable pose (paper §IV)."""
+
+from pdm2learn.calibration._beam import BeamCalibrator
+from pdm2learn.calibration._center_points import center_points, raw_points
+from pdm2learn.calibration._turntable import TurntableCalibrator
+
+__all__ = ["BeamCalibrator", "TurntableCalibrator", "center_points", "raw_points"]

@@ -1,0 +1,161 @@
+"""From a frame's raw OA points to centre points with covariances (paper §IV-D)."""
+
+import numpy as np
+import pandas as pd
+
+from pdm2learn.calibration._table import STAGE, check_positive
+
+__all__ = ["center_points", "raw_points"]
+
+RAW_COLUMNS = ("frame", "kind", "theta", "d", *STAGE, "amplitude")
+
+
+def raw_points(shots, waveforms, pipeline):
+    """Depth and OA amplitude of every raw shot of a rig scan.
+
+    Parameters
+    ----------
+    shots : pandas.DataFrame
+        One row per shot: ``frame``, ``kind``, ``theta`` (rad), ``sx``, ``sy``,
+        ``sz`` (stage readings, mm) and, for edge scans, ``row``.
+    waveforms : ndarray of shape (n_shots, n_timepoints)
+        The shots' waveforms.
+    pipeline : Pipeline
+        A fitted ranging pipeline (:func:`pdm2learn.pipeline.make_ranging_pipeline`)
+        with steps ``tof`` and ``rectify``.
+
+    Returns
+    -------
+    raw : pandas.DataFrame
+        ``shots`` with ``d`` (rectified OA distance, mm; ``NaN`` where no OA
+        echo was found) and ``amplitude`` (OA matched-filter amplitude,
+        ``10^(SNR/20)``, 0 without an echo).
+    """
+    if len(shots) != len(waveforms):
+        raise ValueError(
+            f"shots has {len(shots)} rows but waveforms has {len(waveforms)}; pass "
+            "one table row per waveform."
+        )
+    names = list(pipeline.named_steps)
+    tof = pipeline.named_steps["tof"]
+    filtered = np.asarray(pipeline[: names.index("tof")].transform(waveforms))
+    distances = pipeline.transform(waveforms)
+    columns = list(pipeline[:-1].get_feature_names_out())
+    raw = shots.reset_index(drop=True).copy()
+    raw["d"] = distances[:, columns.index("d_oa")]
+    window = tof.windows_["oa"]
+    if window is None:
+        raise ValueError(
+            "The ranging pipeline found no OA echo in its training data, so it "
+            "cannot range the graphite filament; fit it on an OA target."
+        )
+    start, stop = (round(t * tof.fs) for t in window)
+    peak = np.abs(filtered[:, max(start, 0) : stop]).max(axis=1)
+    raw["amplitude"] = np.where(np.isfinite(raw["d"].to_numpy()), peak, 0.0)
+    return raw
+
+
+def center_points(raw, threshold=0.5, min_points=2, stage_std=0.02):
+    """Centre points of tip and edge frames, with their covariances.
+
+    In each group — a whole frame for ``kind="tip"`` (one centre per frame),
+    one raster row (``row`` column) of a frame for ``kind="edge"`` (one centre
+    per row) — the raw points with a depth reading and an amplitude of at least
+    ``threshold`` times the group's largest are kept, and the centre is their
+    amplitude-weighted mean stage position and depth. By the central limit
+    theorem its covariance is ``Σ = Σ_P / n`` (paper §IV-D) with ``Σ_P`` the
+    covariance of the raw readings and ``n`` the effective number of points,
+    ``(Σw)² / Σw²``.
+
+    Parameters
+    ----------
+    raw : pandas.DataFrame
+        Raw points with columns ``frame``, ``kind`` (``"tip"`` or ``"edge"``),
+        ``theta`` (rad), ``d`` (mm, ``NaN`` = no echo), ``sx``, ``sy``,
+        ``sz`` (mm), ``amplitude`` (OA amplitude, any linear unit) and, for
+        edge rows, ``row`` (raster line index within the frame). See
+        :func:`raw_points`.
+    threshold : float, default=0.5
+        Fraction of a group's peak amplitude a point needs to count.
+    min_points : int, default=2
+        Groups with fewer points above the threshold give no centre point.
+    stage_std : float or None, default=0.02
+        Reading (repeatability) noise in mm of one raw stage coordinate, so
+        that ``Σ_P = stage_std² I``. ``None`` follows the paper literally:
+        ``Σ_P`` is the sample covariance of the group's raw stage readings,
+        which is their raster spread in X and Z (conservative) and nearly zero
+        in Y (over-confident); use it only with readings that carry noise.
+
+    Returns
+    -------
+    points : pandas.DataFrame
+        One row per centre point with columns ``frame``, ``kind``, ``theta``,
+        ``d``, ``sx``, ``sy``, ``sz``, ``var_d``, ``var_sx``, ``var_sy``,
+        ``var_sz`` (mm²), ``n_points`` and, for edges, ``row``: the table
+        :class:`TurntableCalibrator` fits.
+    """
+    if not isinstance(raw, pd.DataFrame):
+        raise ValueError("raw must be a pandas DataFrame of raw points.")
+    missing = [c for c in RAW_COLUMNS if c not in raw.columns]
+    if missing:
+        raise ValueError(
+            f"The raw-point table lacks column(s) {', '.join(missing)}; build it "
+            "with pdm2learn.calibration.raw_points."
+        )
+    if not 0 < threshold <= 1:
+        raise ValueError(f"threshold must be in (0, 1], got {threshold!r}.")
+    if int(min_points) != min_points or min_points < 1:
+        raise ValueError(f"min_points must be a positive integer, got {min_points!r}")
+    if stage_std is not None:
+        stage_std = check_positive("stage_std", stage_std)
+    kinds = set(raw["kind"].unique()) - {"tip", "edge"}
+    if kinds:
+        raise ValueError(f"kind must be 'tip' or 'edge', got {sorted(kinds)}.")
+    if (raw["kind"] == "edge").any() and "row" not in raw.columns:
+        raise ValueError(
+            "Edge frames give one centre point per raster row: the raw-point "
+            "table needs a 'row' column numbering the rows of each frame."
+        )
+    rows = []
+    for (frame, kind), group in raw.groupby(["frame", "kind"], sort=True):
+        parts = [(None, group)] if kind == "tip" else group.groupby("row")
+        for row, part in parts:
+            centre = _centre(part, threshold, min_points, stage_std)
+            if centre is not None:
+                centre.update(frame=frame, kind=kind)
+                if kind == "edge":
+                    centre["row"] = row
+                rows.append(centre)
+    columns = ["frame", "kind", "theta", "d", *STAGE, "var_d"]
+    columns += [f"var_{c}" for c in STAGE] + ["n_points", "row"]
+    return pd.DataFrame(rows, columns=columns)
+
+
+def _centre(part, threshold, min_points, stage_std):
+    depth = part["d"].to_numpy(float)
+    amplitude = part["amplitude"].to_numpy(float)
+    valid = np.isfinite(depth) & np.isfinite(amplitude) & (amplitude > 0)
+    if not valid.any():
+        return None
+    keep = valid & (amplitude >= threshold * amplitude[valid].max())
+    if keep.sum() < min_points:
+        return None
+    w = amplitude[keep] / amplitude[keep].sum()
+    n_eff = 1.0 / np.sum(w**2)
+    stage = part[list(STAGE)].to_numpy(float)[keep]
+    depth = depth[keep]
+    centre = {"theta": float(part["theta"].iloc[0]), "n_points": int(keep.sum())}
+    mean_d = w @ depth
+    centre["d"] = mean_d
+    spread_d = np.sum(w * (depth - mean_d) ** 2) * n_eff / max(n_eff - 1, 1)
+    centre["var_d"] = max(spread_d, 1e-12) / n_eff
+    mean_s = w @ stage
+    for j, c in enumerate(STAGE):
+        centre[c] = mean_s[j]
+        if stage_std is None:
+            spread = np.sum(w * (stage[:, j] - mean_s[j]) ** 2)
+            spread *= n_eff / max(n_eff - 1, 1)
+        else:
+            spread = stage_std**2
+        centre[f"var_{c}"] = max(spread, 1e-12) / n_eff
+    return centre

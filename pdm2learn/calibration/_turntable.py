@@ -1,0 +1,501 @@
+"""Beam direction, turntable axis and centre from rig scans (paper §IV, eqs. 5–12)."""
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import least_squares
+from sklearn.base import BaseEstimator, TransformerMixin
+from sklearn.utils.validation import check_is_fitted
+
+from pdm2learn.calibration._beam import (
+    linear_beam_direction,
+    tip_rows,
+    whitening,
+)
+from pdm2learn.calibration._geometry import (
+    cross_matrix,
+    fit_line,
+    object_basis,
+    rotation,
+    tangent_basis,
+    unit,
+)
+from pdm2learn.calibration._table import (
+    STAGE,
+    check_positive,
+    check_table,
+    measurement_covariance,
+    observed,
+)
+
+__all__ = ["TurntableCalibrator"]
+
+THETA_STD = float(np.deg2rad(0.05))  # rad, the turntable's precision
+EDGE_COLUMNS = ("frame", "theta", "d", *STAGE)
+_MIN_HALF_SINE = 1e-3  # |sin(Δθ/2)| below this a pair carries no rotation
+_NEAR_HALF_TURN = 0.02  # |cos(Δθ/2)| below this a pair is a half turn
+_PARALLEL = np.deg2rad(5.0)  # filament this close to the axis: θ = π ambiguity
+
+
+class TurntableCalibrator(TransformerMixin, BaseEstimator):
+    """Beam direction ``v``, turntable axis ``n`` and centre ``X_R`` from rig scans.
+
+    The steps of the paper's §IV-F, with what it leaves open made explicit:
+
+    1. ``v`` by SVD from the ``tip`` centre points (eq. 6, see
+       :class:`BeamCalibrator`).
+    2. Each ``edge`` frame's points ``X = S + d v`` are fitted with a Plücker
+       line by SVD (eqs. 7–8). The OA edge point lies on the filament's
+       surface facing the sensor, not on its axis, so each point is moved by
+       ``filament_radius`` along the horizontal viewing direction onto the
+       axis before any fit (without it ``X_R`` moves by the radius toward the
+       sensor, invisibly in the residuals).
+    3. ``n`` from every pair of edge frames ``(i, k)`` rotated by
+       ``Δθ = θ_k − θ_i`` through the Cayley form of eq. 10,
+       ``−sin(Δθ/2) [q_i + q_k]× n = cos(Δθ/2) (q_k − q_i)``, linear in ``n``
+       and exact at any angle including π (where it reduces to the bisector
+       ``n ∥ q_i + q_k``); the unit-norm root nearest ``axis_prior`` is kept.
+    4. ``X_R`` from the point-on-line conditions of eq. 11,
+       ``[q_k]× (I − R) X_R = [q_k]× (X̄_k − R X_ij)``, by linear least squares.
+    5. With ``refine=True``, the joint maximum-likelihood fit of eq. 12 by
+       Levenberg–Marquardt (``scipy.optimize.least_squares(method="lm")``):
+       parameters ``v``, ``n``, ``X_R`` and the nuisances tip ``X_C``, the
+       filament line and the true turntable angle of each edge frame;
+       residuals, each whitened by its covariance (Mahalanobis weights), are
+       ``X_C − (S_c + d_c v)`` for tip points, the perpendicular offset of
+       every radius-corrected edge point from the rotated filament line
+       (covariance ``Σ_S + σ_d² v vᵀ`` projected on the line's normal plane)
+       and ``(θ_i − θ_read,i)/σ_θ``. The parameter covariance is
+       ``(JᵀJ)⁻¹`` at the solution.
+
+    **Gauge.** A rotation about an axis does not change when its centre slides
+    along the axis, so ``X_R`` is determined only up to a shift along ``n``.
+    ``center_`` is the point where the axis crosses the plane
+    ``z = center_z`` of the stage frame (the paper's ``X_R,z = 0``).
+
+    **Half-turn ambiguity.** When every rotation is θ = π and the filament is
+    parallel to the axis, a second exact solution exists: a horizontal axis
+    perpendicular to the offset between the two edge lines, centred between
+    them. It is resolved by keeping the axis nearest ``axis_prior`` (a
+    turntable's axis is near vertical) and reported in ``alternative_``; a
+    second rotation angle (e.g. π/2) or a tilted filament removes it.
+
+    Parameters
+    ----------
+    refine : bool, default=True
+        Run the joint maximum-likelihood fit after the linear solution.
+    filament_radius : float, default=0.25
+        Radius in mm of the filament seen in edge scans (0.5 mm pencil lead);
+        0 treats edge points as axis points, as the paper does.
+    center_z : float, default=0.0
+        Stage-frame ``z`` in mm of the plane that fixes the gauge of ``X_R``.
+    axis_prior : tuple of float, default=(0.0, 0.0, 1.0)
+        Approximate turntable axis; selects the sign of ``n`` and the root of
+        the unit-norm condition.
+    stage_std : float, default=0.01
+        Stage-position standard deviation in mm per coordinate of a centre
+        point, where the table has no ``var_sx``/``var_sy``/``var_sz``.
+    depth_std : float, default=0.015
+        Depth standard deviation in mm of a centre point, where the table has
+        no ``var_d``.
+    theta_std : float, default=8.73e-4
+        Standard deviation in rad of a turntable reading (0.05°), where the
+        table has no ``var_theta`` column (rad²).
+
+    Attributes
+    ----------
+    v_ : ndarray of shape (3,)
+        Unit beam direction in the stage frame.
+    n_ : ndarray of shape (3,)
+        Unit turntable axis in the stage frame (right-handed with ``theta``).
+    center_ : ndarray of shape (3,)
+        Turntable centre ``X_R`` in mm, in the gauge ``z = center_z``.
+    covariance_ : ndarray of shape (9, 9) or None
+        Covariance of ``(v_, n_, center_)`` stacked (mm² for the centre; rank
+        6), from the Jacobian of the joint fit; ``None`` if ``refine=False``.
+    linear_ : dict
+        The linear solution: ``"v"``, ``"n"``, ``"center"``.
+    tip_ : ndarray of shape (3,)
+        Filament tip ``X_C`` in mm (stage frame).
+    theta_ : pandas.Series
+        Estimated true turntable angle of each edge frame in rad.
+    ambiguous_ : bool
+        Whether the data admit the half-turn second solution.
+    alternative_ : dict or None
+        That second solution (``"n"``, ``"center"``) when ``ambiguous_``.
+    cost_ : float or None
+        Half the sum of squared whitened residuals of the joint fit.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pdm2learn.datasets import make_calibration
+    >>> from pdm2learn.calibration import TurntableCalibrator
+    >>> data = make_calibration(mode="centers", random_state=0)
+    >>> cal = TurntableCalibrator().fit(data.points)
+    >>> bool(np.degrees(np.arccos(cal.n_ @ data.truth["n"])) < 0.5)
+    True
+    """
+
+    def __init__(
+        self,
+        refine=True,
+        filament_radius=0.25,
+        center_z=0.0,
+        axis_prior=(0.0, 0.0, 1.0),
+        stage_std=0.01,
+        depth_std=0.015,
+        theta_std=THETA_STD,
+    ):
+        self.refine = refine
+        self.filament_radius = filament_radius
+        self.center_z = center_z
+        self.axis_prior = axis_prior
+        self.stage_std = stage_std
+        self.depth_std = depth_std
+        self.theta_std = theta_std
+
+    def fit(self, points, y=None):
+        """Calibrate ``v``, ``n`` and ``X_R`` from a centre-point table.
+
+        Parameters
+        ----------
+        points : pandas.DataFrame
+            One row per centre point: ``frame`` (int), ``kind`` (``"tip"`` or
+            ``"edge"``), ``theta`` (turntable reading, rad), ``d`` (depth, mm),
+            ``sx``, ``sy``, ``sz`` (stage position, mm) and optionally
+            ``var_d``, ``var_sx``, ``var_sy``, ``var_sz`` (mm²) and
+            ``var_theta`` (rad²). Needs tip frames at two or more depths and
+            two or more edge frames at different turntable angles, each with
+            two or more centre points.
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        self : TurntableCalibrator
+        """
+        radius = check_positive("filament_radius", self.filament_radius, True)
+        stds = [
+            check_positive(name, getattr(self, name))
+            for name in ("stage_std", "depth_std", "theta_std")
+        ]
+        prior = np.asarray(self.axis_prior, dtype=float)
+        if prior.shape != (3,) or not np.linalg.norm(prior) > 0:
+            raise ValueError("axis_prior must be a non-zero 3-vector.")
+        prior = unit(prior)
+        center_z = float(self.center_z)
+        if not np.isfinite(center_z):
+            raise ValueError(f"center_z must be a finite height in mm, got {center_z}.")
+        if "kind" not in getattr(points, "columns", ()):
+            raise ValueError(
+                "The centre-point table needs a 'kind' column ('tip' or 'edge') "
+                "to tell beam (tip) frames from turntable (edge) frames."
+            )
+        tips = tip_rows(points)
+        edges = _edge_rows(points)
+        v = linear_beam_direction(tips)
+        frames = _edge_frames(edges, v, radius, prior)
+        n, pairs = _linear_axis(frames, prior)
+        if abs(n[2]) < 0.1:
+            raise ValueError(
+                "The estimated turntable axis is nearly horizontal, so the gauge "
+                "'axis crosses z = center_z' cannot fix X_R; check the frames' "
+                "theta readings and the edge scans."
+            )
+        center = _linear_center(frames, pairs, n, center_z)
+        self.linear_ = {"v": v, "n": n, "center": center}
+        self.ambiguous_, self.alternative_ = _half_turn_alternative(frames, pairs, n)
+        self.tip_ = observed(tips, v).mean(axis=0)
+        self.theta_ = pd.Series(
+            [f.theta for f in frames], index=[f.frame for f in frames], name="theta"
+        )
+        self.covariance_ = self.cost_ = None
+        if self.refine:
+            fit = _JointFit(tips, edges, frames, v, n, center, radius, stds)
+            v, n, center = fit.solve()
+            self.tip_, self.covariance_, self.cost_ = fit.tip, fit.covariance, fit.cost
+            self.theta_ = pd.Series(fit.theta, index=self.theta_.index, name="theta")
+        self.v_, self.n_, self.center_ = v, n, center
+        self.n_edge_frames_ = len(frames)
+        return self
+
+    def transform(self, points):
+        """Points in the turntable (object) frame.
+
+        ``X = S + d v`` is rotated back by the turntable reading and expressed
+        in the object frame: origin ``center_``, ``z`` along ``n_``, ``x`` the
+        stage ``X`` axis made perpendicular to ``n_``. Rows with a missing
+        value give ``NaN``.
+
+        Parameters
+        ----------
+        points : pandas.DataFrame
+            Columns ``d``, ``sx``, ``sy``, ``sz`` (mm) and ``theta`` (rad).
+
+        Returns
+        -------
+        xyz : pandas.DataFrame
+            Columns ``x``, ``y``, ``z`` in mm, with the index of ``points``.
+        """
+        check_is_fitted(self)
+        return pd.DataFrame(
+            self._object_points(points), index=points.index, columns=["x", "y", "z"]
+        )
+
+    def _object_points(self, points):
+        columns = ("d", *STAGE, "theta")
+        if not isinstance(points, pd.DataFrame) or any(
+            c not in points.columns for c in columns
+        ):
+            raise ValueError(
+                "transform needs a pandas DataFrame with columns d, sx, sy, sz "
+                "(mm) and theta (rad)."
+            )
+        stage = points[list(STAGE)].to_numpy(float)
+        world = stage + points["d"].to_numpy(float)[:, None] * self.v_
+        back = rotation(self.n_, -points["theta"].to_numpy(float))
+        local = np.einsum("nij,nj->ni", back, world - self.center_)
+        return local @ object_basis(self.n_)
+
+    def get_feature_names_out(self, input_features=None):
+        """Output column names: ``x``, ``y``, ``z``."""
+        check_is_fitted(self)
+        return np.asarray(["x", "y", "z"], dtype=object)
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.two_d_array = False
+        return tags
+
+
+class _Frame:
+    """One edge frame: its points, reading and radius-corrected line."""
+
+    def __init__(self, frame, theta, table, points, direction, centroid):
+        self.frame, self.theta, self.table = frame, theta, table
+        self.points, self.direction, self.centroid = points, direction, centroid
+
+
+def _edge_rows(points):
+    edges = check_table(points, EDGE_COLUMNS, "centre-point table", kind="edge")
+    if edges["frame"].nunique() < 2:
+        raise ValueError(
+            "The turntable axis n and centre X_R need edge centre points from at "
+            f"least two frames at different turntable angles; got "
+            f"{edges['frame'].nunique()} edge frame(s). Rotate the turntable "
+            "(the paper uses θ = π) and scan the vertical filament again."
+        )
+    return edges
+
+
+def _viewing_offset(v, direction, radius):
+    """Vector from an observed edge point to the filament axis, per frame."""
+    across = v - (v @ direction) * direction
+    return radius * unit(across)
+
+
+def _edge_frames(edges, v, radius, prior):
+    frames = []
+    reference = None
+    for frame, table in edges.groupby("frame", sort=True):
+        theta = table["theta"].to_numpy(float)
+        if np.ptp(theta) > 1e-9:
+            raise ValueError(
+                f"Edge frame {frame} has several turntable readings; a frame is "
+                "scanned at one angle, so give each angle its own frame number."
+            )
+        xyz = observed(table, v)
+        if len(table) < 2 or np.ptp(xyz, axis=0).max() < 1e-6:
+            raise ValueError(
+                f"Edge frame {frame} needs at least two distinct edge centre points "
+                "to define the filament line; scan more rows of the filament."
+            )
+        direction = fit_line(xyz)[0]
+        if reference is None:
+            sign = np.sign(direction @ prior) or 1.0
+            reference = sign * direction
+        direction = direction if direction @ reference >= 0 else -direction
+        xyz = xyz + _viewing_offset(v, direction, radius)
+        frames.append(
+            _Frame(frame, theta[0], table, xyz, direction, xyz.mean(axis=0))
+        )
+    return frames
+
+
+def _pairs(frames):
+    pairs = []
+    for i in range(len(frames)):
+        for k in range(i + 1, len(frames)):
+            half = 0.5 * (frames[k].theta - frames[i].theta)
+            if abs(np.sin(half)) > _MIN_HALF_SINE:
+                pairs.append((i, k, half))
+    if not pairs:
+        raise ValueError(
+            "All edge frames have the same turntable reading (zero rotation), so "
+            "the turntable axis is not observable; rotate the turntable between "
+            "edge frames (θ = π is the most accurate single angle)."
+        )
+    return pairs
+
+
+def _linear_axis(frames, prior):
+    """``n`` from the Cayley form of eq. 10, stacked over frame pairs."""
+    pairs = _pairs(frames)
+    rows = []
+    for i, k, half in pairs:
+        qi, qk = frames[i].direction, frames[k].direction
+        a = -np.sin(half) * cross_matrix(qi + qk)
+        rows.append(np.column_stack([a, -np.cos(half) * (qk - qi)]))
+    basis = np.linalg.svd(np.vstack(rows))[2][-2:].T  # two least singular vectors
+    top, last = basis[:3], basis[3]
+    if np.linalg.norm(last) < 1e-12:
+        n = unit(top[:, 1])
+    else:
+        c0 = last / (last @ last)
+        along = np.array([-last[1], last[0]])
+        p, u = top @ c0, top @ along
+        a, b, c = u @ u, 2 * p @ u, p @ p - 1.0
+        disc = b * b - 4 * a * c
+        if disc < 0:
+            roots = np.array([-b / (2 * a)])
+        else:
+            roots = (-b + np.array([1.0, -1.0]) * np.sqrt(disc)) / (2 * a)
+        candidates = unit(p + roots[:, None] * u)
+        n = candidates[np.argmax(np.abs(candidates @ prior))]
+    return (n if n @ prior >= 0 else -n), pairs
+
+
+def _linear_center(frames, pairs, n, center_z):
+    """``X_R`` (gauge ``z = center_z``) from the point-on-line conditions, eq. 11."""
+    lhs, rhs = [], []
+    for i, k, half in pairs:
+        r = rotation(n, 2 * half)
+        for src, dst, rot in ((i, k, r), (k, i, r.T)):
+            skew = cross_matrix(frames[dst].direction)
+            a = skew @ (np.eye(3) - rot)
+            moved = frames[dst].centroid - frames[src].points @ rot.T
+            lhs.append(np.repeat(a[None], len(moved), axis=0).reshape(-1, 3))
+            rhs.append((moved @ skew.T).ravel())
+    lhs, rhs = np.vstack(lhs), np.concatenate(rhs)
+    rhs = rhs - lhs[:, 2] * center_z
+    singular = np.linalg.svd(lhs[:, :2], compute_uv=False)
+    if singular[-1] < 1e-9 * max(singular[0], 1.0):
+        raise ValueError(
+            "The edge lines do not fix the turntable centre (collinear edge "
+            "points, or a filament on the rotation axis); place the filament "
+            "away from the turntable centre."
+        )
+    xy = np.linalg.lstsq(lhs[:, :2], rhs, rcond=None)[0]
+    return np.array([xy[0], xy[1], center_z])
+
+
+def _half_turn_alternative(frames, pairs, n):
+    """The second solution of half turns with the filament parallel to the axis."""
+    half_turns = all(abs(np.cos(h)) < _NEAR_HALF_TURN for _, _, h in pairs)
+    parallel = all(
+        np.arccos(min(abs(f.direction @ n), 1.0)) < _PARALLEL for f in frames
+    )
+    if not (half_turns and parallel):
+        return False, None
+    i, k, _ = pairs[0]
+    q = unit(frames[i].direction + frames[k].direction)
+    offset = frames[k].centroid - frames[i].centroid
+    offset -= (offset @ q) * q
+    if np.linalg.norm(offset) < 1e-9:
+        return False, None
+    midpoint = 0.5 * (frames[i].centroid + frames[k].centroid)
+    return True, {"n": unit(np.cross(q, offset)), "center": midpoint}
+
+
+class _JointFit:
+    """The joint maximum-likelihood problem of eq. 12 (see TurntableCalibrator)."""
+
+    def __init__(self, tips, edges, frames, v, n, center, radius, stds):
+        stage_std, depth_std, theta_std = stds
+        self.v0, self.n0, self.c0, self.radius = v, n, center, radius
+        self.ev = np.column_stack(tangent_basis(v))
+        self.en = np.column_stack(tangent_basis(n))
+        self.tip_stage = tips[list(STAGE)].to_numpy(float)
+        self.tip_depth = tips["d"].to_numpy(float)
+        self.tip_white = whitening(
+            measurement_covariance(tips, v, stage_std, depth_std)
+        )
+        self.tip0 = observed(tips, v).mean(axis=0)
+        table = pd.concat([f.table for f in frames], ignore_index=True)
+        self.index = np.repeat(np.arange(len(frames)), [len(f.table) for f in frames])
+        self.stage = table[list(STAGE)].to_numpy(float)
+        self.depth = table["d"].to_numpy(float)
+        self.cov = measurement_covariance(table, v, stage_std, depth_std)
+        self.theta_read = np.array([f.theta for f in frames])
+        theta_var = (
+            np.array([f.table["var_theta"].iloc[0] for f in frames])
+            if "var_theta" in table.columns
+            else np.full(len(frames), theta_std**2)
+        )
+        self.theta_scale = 1.0 / np.sqrt(theta_var)
+        # The filament line at turntable angle 0, from the first edge frame.
+        first = frames[0]
+        back = rotation(n, -first.theta)
+        self.q0 = back @ first.direction
+        self.p0 = center + back @ (first.centroid - center)
+        self.eq = np.column_stack(tangent_basis(self.q0))
+        # Fixed helper axis per frame for a smooth normal-plane basis.
+        self.helper = np.eye(3)[
+            [np.argmin(np.abs(f.direction)) for f in frames]
+        ]
+
+    def _unpack(self, p):
+        v = unit(self.v0 + self.ev @ p[0:2])
+        n = unit(self.n0 + self.en @ p[2:4])
+        center = self.c0 + np.array([p[4], p[5], 0.0])
+        tip = self.tip0 + p[6:9]
+        q = unit(self.q0 + self.eq @ p[9:11])
+        point = self.p0 + self.eq @ p[11:13]
+        theta = self.theta_read + p[13:]
+        return v, n, center, tip, q, point, theta
+
+    def residuals(self, p):
+        v, n, center, tip, q, point, theta = self._unpack(p)
+        tip_error = tip - self.tip_stage - self.tip_depth[:, None] * v
+        tip_res = np.einsum("nij,nj->ni", self.tip_white, tip_error).ravel()
+        rot = rotation(n, theta)
+        qf = rot @ q
+        pf = center + (rot @ (point - center))
+        b1 = unit(np.cross(qf, self.helper))
+        b2 = np.cross(qf, b1)
+        across = v - (qf @ v)[:, None] * qf
+        offset = self.radius * unit(across)
+        xyz = self.stage + self.depth[:, None] * v + offset[self.index]
+        error = xyz - pf[self.index]
+        u1, u2 = b1[self.index], b2[self.index]
+        r1 = np.einsum("ni,ni->n", u1, error)
+        r2 = np.einsum("ni,ni->n", u2, error)
+        s11 = np.einsum("ni,nij,nj->n", u1, self.cov, u1)
+        s12 = np.einsum("ni,nij,nj->n", u1, self.cov, u2)
+        s22 = np.einsum("ni,nij,nj->n", u2, self.cov, u2)
+        l11 = np.sqrt(s11)
+        l21 = s12 / l11
+        l22 = np.sqrt(s22 - l21**2)
+        z1 = r1 / l11
+        z2 = (r2 - l21 * z1) / l22
+        theta_res = (theta - self.theta_read) * self.theta_scale
+        return np.concatenate([tip_res, z1, z2, theta_res])
+
+    def solve(self):
+        start = np.zeros(13 + self.theta_read.size)
+        fit = least_squares(self.residuals, start, method="lm")
+        v, n, center, tip, _, _, theta = self._unpack(fit.x)
+        self.tip, self.theta, self.cost = tip, theta, float(fit.cost)
+        cov_p = np.linalg.pinv(fit.jac.T @ fit.jac)[:6, :6]
+        g = np.zeros((9, 6))
+        g[0:3, 0:2] = _sphere_jacobian(self.v0 + self.ev @ fit.x[0:2], self.ev)
+        g[3:6, 2:4] = _sphere_jacobian(self.n0 + self.en @ fit.x[2:4], self.en)
+        g[6, 4] = g[7, 5] = 1.0
+        self.covariance = g @ cov_p @ g.T
+        return v, n, center
+
+
+def _sphere_jacobian(w, basis):
+    """Jacobian of ``unit(w)`` with respect to the tangent coordinates."""
+    u = unit(w)
+    return (basis - np.outer(u, u @ basis)) / np.linalg.norm(w)

@@ -1,0 +1,8 @@
+"""Material and structure classification: SFA words, BOSS histograms, BOSS ensemble."""
+
+from pdm2learn.classification._boss import BOSS, boss_distance
+from pdm2learn.classification._boss_classifier import BOSSClassifier
+from pdm2learn.classification._ensemble import BOSSEnsemble
+from pdm2learn.classification._sfa import SFA
+
+__all__ = ["BOSS", "SFA", "BOSSClassifier", "BOSSEnsemble", "boss_distance"]

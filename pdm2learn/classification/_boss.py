@@ -1,0 +1,318 @@
+"""Bag of SFA Symbols (BOSS): one histogram of words per series (Schäfer 2015)."""
+
+import numpy as np
+from scipy import sparse
+from sklearn.base import BaseEstimator, TransformerMixin
+from sklearn.utils.validation import check_is_fitted
+
+from pdm2learn.classification._sfa import SFA, check_series, word_strings
+
+__all__ = ["BOSS", "boss_distance"]
+
+
+def numerosity_reduction(words):
+    """Mask keeping the first window of every run of identical words.
+
+    Parameters
+    ----------
+    words : ndarray of shape (n_series, n_windows)
+
+    Returns
+    -------
+    keep : ndarray of bool, same shape
+        A run of k equal consecutive words counts once (the paper's definition).
+    """
+    keep = np.ones(words.shape, dtype=bool)
+    keep[:, 1:] = words[:, 1:] != words[:, :-1]
+    return keep
+
+
+def count_words(words, reduce, vocabulary=None):
+    """Word counts of each series as (row, column, count) triplets.
+
+    Parameters
+    ----------
+    words : ndarray of shape (n_series, n_windows)
+    reduce : bool
+        Apply numerosity reduction.
+    vocabulary : ndarray of int64 or None
+        Sorted word codes that index the columns; words outside it are not
+        counted. ``None`` uses the words present.
+
+    Returns
+    -------
+    vocabulary : ndarray of int64
+    rows, columns : ndarray of intp
+        Sorted by column, then row; each (row, column) once.
+    counts : ndarray of float64
+    """
+    n_series = words.shape[0]
+    keep = numerosity_reduction(words) if reduce else np.ones(words.shape, dtype=bool)
+    rows = np.broadcast_to(np.arange(n_series)[:, None], words.shape)[keep]
+    kept = words[keep]
+    if vocabulary is None:
+        # One sort of (word, series) keys gives the vocabulary and the counts.
+        keys, counts = np.unique(kept * n_series + rows, return_counts=True)
+        words_of_keys = keys // n_series
+        first = np.ones(keys.size, dtype=bool)
+        first[1:] = words_of_keys[1:] != words_of_keys[:-1]
+        vocabulary = words_of_keys[first]
+        columns = np.cumsum(first) - 1
+        return vocabulary, keys % n_series, columns, counts.astype(np.float64)
+    columns = np.minimum(np.searchsorted(vocabulary, kept), vocabulary.size - 1)
+    known = vocabulary[columns] == kept
+    keys, counts = np.unique(columns[known] * n_series + rows[known],
+                             return_counts=True)  # fmt: skip
+    return vocabulary, keys % n_series, keys // n_series, counts.astype(np.float64)
+
+
+def bag_of_words(words, reduce, vocabulary=None):
+    """Histograms of word codes (see :func:`count_words`).
+
+    Returns
+    -------
+    vocabulary : ndarray of int64
+    histograms : scipy.sparse.csr_matrix of shape (n_series, len(vocabulary))
+    """
+    vocabulary, rows, columns, counts = count_words(words, reduce, vocabulary)
+    histograms = sparse.csr_matrix(
+        (counts, (rows, columns)), shape=(words.shape[0], vocabulary.size)
+    )
+    return vocabulary, histograms
+
+
+# Blocks with fewer entries are multiplied dense (BLAS); larger ones sparse,
+# whose cost grows with the shared words only.
+_DENSE_ENTRIES = 1 << 18
+
+
+def _terms(query, reference):
+    """``Σ_{a>0} b² − 2 a·b`` between the rows of two csr histogram blocks."""
+    if max(query.shape[0], reference.shape[0]) * query.shape[1] <= _DENSE_ENTRIES:
+        query, reference = query.toarray(), reference.toarray()
+        present = (query > 0).astype(np.float64)
+        return present @ (reference * reference).T - 2.0 * (query @ reference.T)
+    present = query.copy()
+    present.data = np.ones_like(present.data)
+    squared = reference.multiply(reference).tocsr()
+    return (present @ squared.T).toarray() - 2.0 * (query @ reference.T).toarray()
+
+
+def training_distances(rows, columns, counts, n_series):
+    """BOSS distances between training series from their count triplets.
+
+    Exactly :func:`boss_distance` of the histograms with themselves, but a word
+    that only one series has adds the same amount to all of that series'
+    distances, so only the words shared by two or more series form the block
+    that is multiplied.
+    """
+    own = np.bincount(rows, weights=counts**2, minlength=n_series)
+    shared = np.bincount(columns)[columns] >= 2
+    _, block_columns = np.unique(columns[shared], return_inverse=True)
+    block = sparse.csr_matrix(
+        (counts[shared], (rows[shared], block_columns)),
+        shape=(n_series, block_columns.max(initial=-1) + 1),
+    )
+    return own[:, None] + _terms(block, block)
+
+
+def query_distances(rows, columns, counts, n_queries, reference):
+    """BOSS distances from query triplets to reference histograms (csr).
+
+    Only the query's words count, so only the reference columns that some
+    query uses are read.
+    """
+    own = np.bincount(rows, weights=counts**2, minlength=n_queries)
+    used, block_columns = np.unique(columns, return_inverse=True)
+    block = sparse.csr_matrix(
+        (counts, (rows, block_columns)), shape=(n_queries, used.size)
+    )
+    return own[:, None] + _terms(block, reference[:, used])
+
+
+def boss_distance(A, B):
+    """BOSS distance from each query histogram to each reference histogram.
+
+    ``d(a, b) = Σ_{w : a(w) > 0} (a(w) − b(w))²``: only the words present in the
+    query count, so the distance is not symmetric (a word only the reference
+    has adds nothing).
+
+    Parameters
+    ----------
+    A : array-like or sparse matrix of shape (n_queries, n_words)
+        Query histograms.
+    B : array-like or sparse matrix of shape (n_references, n_words)
+        Reference histograms over the same words.
+
+    Returns
+    -------
+    distances : ndarray of shape (n_queries, n_references)
+
+    Examples
+    --------
+    >>> from pdm2learn.classification import boss_distance
+    >>> boss_distance([[2, 0, 1]], [[1, 5, 1]])  # the 5 of word 2 is ignored
+    array([[1.]])
+    """
+    A = sparse.csr_matrix(A, dtype=np.float64)
+    B = sparse.csr_matrix(B, dtype=np.float64)
+    if A.shape[1] != B.shape[1]:
+        raise ValueError(
+            f"Histograms over {A.shape[1]} and {B.shape[1]} words: both must count "
+            "the same vocabulary (transform both with the same fitted BOSS)."
+        )
+    present = A.copy()
+    present.data = np.ones_like(present.data)
+    squared = B.multiply(B)
+    own = np.asarray(A.multiply(A).sum(axis=1))  # (n_queries, 1)
+    cross = (A @ B.T).toarray()
+    other = (present @ squared.T).toarray()
+    return own - 2.0 * cross + other
+
+
+class BOSS(TransformerMixin, BaseEstimator):
+    """Bag of SFA Symbols: the histogram of a series' window words.
+
+    Every sliding window of a series is turned into an SFA word (see
+    :class:`SFA`); with ``numerosity_reduction``, a run of identical words in
+    consecutive windows counts once, so that a long smooth stretch does not
+    dominate the bag. The vocabulary is the set of words of the training
+    series; a new series' words outside it are not counted (this leaves
+    1-NN decisions by :func:`boss_distance` unchanged: an unseen query word
+    adds the same amount to the distance to every training series).
+
+    Parameters
+    ----------
+    window_size : int or float, default=10
+        Window length in samples, or a fraction (0, 1] of the series length.
+    word_length : int, default=8
+        Symbols per word.
+    alphabet_size : int, default=4
+        Letters of the alphabet.
+    norm_mean : bool, default=True
+        Remove each window's mean.
+    numerosity_reduction : bool, default=True
+        Count a run of identical consecutive words once.
+    sparse : bool, default=True
+        Return a ``scipy.sparse.csr_matrix`` (else a dense ndarray).
+
+    Attributes
+    ----------
+    sfa_ : SFA
+        The fitted word transform.
+    vocabulary_ : ndarray of int64
+        Sorted word codes, one per output column.
+    n_features_in_ : int
+        Samples per series seen in ``fit``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pdm2learn.classification import BOSS
+    >>> X = np.random.default_rng(0).normal(size=(4, 30))
+    >>> bags = BOSS(window_size=6, word_length=2, alphabet_size=2).fit_transform(X)
+    >>> bags.shape, bags.sum(axis=1).A1 <= 25
+    ((4, 4), array([ True,  True,  True,  True]))
+    """
+
+    def __init__(
+        self,
+        window_size=10,
+        word_length=8,
+        alphabet_size=4,
+        norm_mean=True,
+        numerosity_reduction=True,
+        sparse=True,
+    ):
+        self.window_size = window_size
+        self.word_length = word_length
+        self.alphabet_size = alphabet_size
+        self.norm_mean = norm_mean
+        self.numerosity_reduction = numerosity_reduction
+        self.sparse = sparse
+
+    def fit(self, X, y=None):
+        """Learn the SFA breakpoints and the vocabulary.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_series, n_timepoints) or (n_series, 1, n_t)
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        self : BOSS
+        """
+        self._fit(X)
+        return self
+
+    def fit_transform(self, X, y=None):
+        """Fit, and return the training histograms (words computed once).
+
+        Parameters
+        ----------
+        X : array-like of shape (n_series, n_timepoints) or (n_series, 1, n_t)
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        histograms : sparse matrix or ndarray of shape (n_series, n_words)
+        """
+        return self._output(self._fit(X))
+
+    def _fit(self, X):
+        X = check_series(self, X, reset=True)
+        self.sfa_ = SFA(
+            window_size=self.window_size,
+            word_length=self.word_length,
+            alphabet_size=self.alphabet_size,
+            norm_mean=self.norm_mean,
+        ).fit(X)
+        words = self.sfa_.transform(X)
+        self.vocabulary_, histograms = bag_of_words(words, self.numerosity_reduction)
+        self._n_features_out = self.vocabulary_.size
+        return histograms
+
+    def transform(self, X):
+        """Histogram of each series' words over the training vocabulary.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_series, n_timepoints) or (n_series, 1, n_t)
+
+        Returns
+        -------
+        histograms : sparse matrix or ndarray of shape (n_series, n_words)
+            Word counts, float64.
+        """
+        check_is_fitted(self)
+        X = check_series(self, X, reset=False)
+        words = self.sfa_.transform(X)
+        _, histograms = bag_of_words(words, self.numerosity_reduction, self.vocabulary_)
+        return self._output(histograms)
+
+    def _output(self, histograms):
+        return histograms if self.sparse else histograms.toarray()
+
+    def get_feature_names_out(self, input_features=None):
+        """Each output column's word, in letters ('a' is the lowest bin).
+
+        Parameters
+        ----------
+        input_features : None
+            Ignored (the columns are words, not input features).
+
+        Returns
+        -------
+        feature_names_out : ndarray of str
+        """
+        check_is_fitted(self)
+        return word_strings(self.vocabulary_, self.alphabet_size, self.word_length)
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.three_d_array = True
+        tags.transformer_tags.preserves_dtype = []  # counts are float64
+        return tags

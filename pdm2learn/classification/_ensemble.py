@@ -1,0 +1,326 @@
+"""The BOSS ensemble (Schäfer 2015): many BOSS 1-NN members, majority vote."""
+
+import numbers
+
+import numpy as np
+from joblib import effective_n_jobs
+from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.utils import check_random_state
+from sklearn.utils.parallel import Parallel, delayed
+from sklearn.utils.validation import check_is_fitted
+
+from pdm2learn.classification._boss import BOSS, bag_of_words
+from pdm2learn.classification._boss_classifier import (
+    BOSSClassifier,
+    check_targets,
+    leave_one_out_accuracy,
+)
+from pdm2learn.classification._sfa import (
+    SFA,
+    check_series,
+    check_word,
+    fourier_values,
+    learn_breakpoints,
+    n_fourier_values,
+    symbolize,
+    word_codes,
+)
+
+__all__ = ["BOSSEnsemble"]
+
+
+def _search(X, y_index, priority, windows, norm_options, word_lengths, alphabet_size):
+    """Best word length, by leave-one-out accuracy, for each (norm, window).
+
+    The Fourier values of all windows are computed once per window length, at
+    the longest word length; the breakpoints of a position do not depend on the
+    word length, so every shorter word is a prefix of the longest one.
+
+    Returns
+    -------
+    candidates : list of tuple
+        ``(accuracy, norm_index, window, word_length, breakpoints, vocabulary,
+        histograms)``.
+    """
+    candidates = []
+    for norm_index, norm in enumerate(norm_options):
+        for window in windows:
+            available = n_fourier_values(window, norm)
+            lengths = sorted({min(n, available) for n in word_lengths}, reverse=True)
+            values = fourier_values(X, window, lengths[0], norm)
+            breakpoints = learn_breakpoints(values, window, alphabet_size)
+            codes = word_codes(symbolize(values, breakpoints), alphabet_size, lengths)
+            del values
+            best = None
+            for length in lengths:  # longest first; a shorter one must be better
+                accuracy = leave_one_out_accuracy(codes[length], y_index, priority)
+                if best is None or accuracy > best[0]:
+                    best = (accuracy, length)
+            accuracy, length = best
+            vocabulary, histograms = bag_of_words(codes[length], True)
+            candidates.append(
+                (accuracy, norm_index, window, length, breakpoints[:length],
+                 vocabulary, histograms)
+            )  # fmt: skip
+    return candidates
+
+
+def _votes(members, X):
+    """Class index voted by each member for each series, (n_members, n_series)."""
+    return np.array([m.y_index_[m._nearest(X)] for m in members])
+
+
+class BOSSEnsemble(ClassifierMixin, BaseEstimator):
+    """The BOSS ensemble classifier of Schäfer (2015).
+
+    For each window length (from ``min_window`` to ``max_window`` in steps of
+    ``window_step``) and each mean-normalisation option, the word length with
+    the best leave-one-out 1-NN accuracy on the training set is chosen (the
+    longest on ties); every such :class:`BOSSClassifier` whose accuracy is
+    within ``threshold`` of the best one becomes a member, and the members
+    vote. The search is parallel over window lengths.
+
+    Parameters
+    ----------
+    threshold : float, default=0.92
+        Members need a leave-one-out accuracy ≥ ``threshold`` × the best one.
+    max_ensemble_size : int or None, default=500
+        Keep at most this many members, the most accurate first (``None``: all).
+    min_window : int, default=10
+        Shortest window in samples (at most the series length).
+    max_window : float or int, default=1.0
+        Longest window: a float is a fraction of the series length, an int a
+        number of samples.
+    window_step : int or None, default=None
+        Step between window lengths in samples; ``None`` spaces about n/4 of
+        them over the range, as in the published BOSS experiments.
+    word_lengths : tuple of int, default=(16, 14, 12, 10, 8)
+        Word lengths to try; one longer than a window's Fourier values is cut
+        to their number.
+    alphabet_size : int, default=4
+        Letters of the alphabet.
+    norm_options : tuple of bool, default=(True, False)
+        Mean-normalisation settings to try.
+    random_state : int, RandomState instance or None, default=None
+        Breaks nearest-neighbour ties (see :class:`BOSSClassifier`).
+    n_jobs : int or None, default=None
+        Parallel jobs over window lengths in ``fit`` and over members in
+        ``predict``; ``None`` means 1 unless in a ``joblib.parallel_config``
+        context, ``-1`` means all processors.
+
+    Attributes
+    ----------
+    classes_ : ndarray of shape (n_classes,)
+        Class labels.
+    estimators_ : list of BOSSClassifier
+        The fitted members.
+    member_accuracies_ : ndarray of shape (n_estimators_,)
+        Leave-one-out training accuracy of each member.
+    windows_ : ndarray of int
+        The window lengths searched, in samples.
+    n_estimators_ : int
+        Number of members.
+    n_features_in_ : int
+        Samples per series seen in ``fit``.
+
+    References
+    ----------
+    P. Schäfer, "The BOSS is concerned with time series classification in the
+    presence of noise", Data Min. Knowl. Disc. 29, 1505–1530 (2015).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pdm2learn.classification import BOSSEnsemble
+    >>> rng = np.random.default_rng(0)
+    >>> t = np.linspace(0, 1, 60)
+    >>> X = np.array([np.sin(2 * np.pi * f * t) for f in [2] * 6 + [7] * 6])
+    >>> X += 0.1 * rng.normal(size=X.shape)
+    >>> y = np.repeat(["slow", "fast"], 6)
+    >>> clf = BOSSEnsemble(random_state=0).fit(X, y)
+    >>> clf.predict(np.sin(2 * np.pi * np.array([[2.0], [7.0]]) * t))
+    array(['slow', 'fast'], dtype='<U4')
+    """
+
+    def __init__(
+        self,
+        threshold=0.92,
+        max_ensemble_size=500,
+        min_window=10,
+        max_window=1.0,
+        window_step=None,
+        word_lengths=(16, 14, 12, 10, 8),
+        alphabet_size=4,
+        norm_options=(True, False),
+        random_state=None,
+        n_jobs=None,
+    ):
+        self.threshold = threshold
+        self.max_ensemble_size = max_ensemble_size
+        self.min_window = min_window
+        self.max_window = max_window
+        self.window_step = window_step
+        self.word_lengths = word_lengths
+        self.alphabet_size = alphabet_size
+        self.norm_options = norm_options
+        self.random_state = random_state
+        self.n_jobs = n_jobs
+
+    def _window_grid(self, n_timepoints):
+        if isinstance(self.max_window, numbers.Integral):
+            longest = int(self.max_window)
+        elif isinstance(self.max_window, numbers.Real) and 0 < self.max_window <= 1:
+            longest = int(self.max_window * n_timepoints)
+        else:
+            raise ValueError(
+                "max_window must be an int (samples) or a float in (0, 1] "
+                f"(fraction of the series length), got {self.max_window!r}."
+            )
+        longest = min(longest, n_timepoints)
+        if not 2 <= self.min_window <= longest:
+            raise ValueError(
+                f"min_window={self.min_window!r} must be between 2 and the longest "
+                f"window, {longest} samples for {n_timepoints}-sample series; lower "
+                "min_window for short series."
+            )
+        step = self.window_step
+        if step is None:
+            step = max(1, int((longest - self.min_window) / (n_timepoints / 4)))
+        elif (
+            isinstance(step, bool)
+            or not isinstance(step, numbers.Integral)
+            or (step < 1)
+        ):
+            raise ValueError(f"window_step must be an int >= 1, got {step!r}.")
+        return np.arange(self.min_window, longest + 1, step)
+
+    def _check_params(self, windows):
+        if not 0 < self.threshold <= 1:
+            raise ValueError(f"threshold must be in (0, 1], got {self.threshold!r}.")
+        size = self.max_ensemble_size
+        if size is not None and (
+            isinstance(size, bool) or not isinstance(size, numbers.Integral) or size < 1
+        ):
+            raise ValueError(
+                f"max_ensemble_size must be an int >= 1 or None, got {size!r}."
+            )
+        if len(self.word_lengths) == 0 or len(self.norm_options) == 0:
+            raise ValueError(
+                "word_lengths and norm_options must each list at least one value."
+            )
+        shortest = int(windows[0])
+        for norm in self.norm_options:
+            available = n_fourier_values(shortest, norm)
+            for length in self.word_lengths:
+                check_word(min(length, available), self.alphabet_size, shortest, norm)
+
+    def fit(self, X, y):
+        """Search the parameter space and keep the accurate members.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_series, n_timepoints) or (n_series, 1, n_t)
+            Training series, float64 or float32.
+        y : array-like of shape (n_series,)
+            Class labels.
+
+        Returns
+        -------
+        self : BOSSEnsemble
+        """
+        X, y_index = check_targets(self, X, y)
+        n_series, n_timepoints = X.shape
+        self.windows_ = self._window_grid(n_timepoints)
+        self._check_params(self.windows_)
+        priority = check_random_state(self.random_state).permutation(n_series)
+        n_chunks = min(effective_n_jobs(self.n_jobs), self.windows_.size)
+        norms = tuple(bool(n) for n in self.norm_options)
+        found = Parallel(n_jobs=n_chunks)(
+            delayed(_search)(X, y_index, priority, self.windows_[i::n_chunks],
+                             norms, tuple(self.word_lengths), self.alphabet_size)
+            for i in range(n_chunks)
+        )  # fmt: skip
+        # Search order (norm option, then window), whatever the chunking.
+        candidates = sorted(
+            (c for chunk in found for c in chunk), key=lambda c: (c[1], c[2])
+        )
+        accuracy = np.array([c[0] for c in candidates])
+        chosen = np.flatnonzero(accuracy >= self.threshold * accuracy.max())
+        if self.max_ensemble_size is not None:
+            ranked = chosen[np.argsort(-accuracy[chosen], kind="stable")]
+            chosen = np.sort(ranked[: self.max_ensemble_size])
+        self.estimators_ = [
+            self._member(candidates[i], norms, y_index, priority, n_timepoints)
+            for i in chosen
+        ]
+        self.member_accuracies_ = accuracy[chosen]
+        self.n_estimators_ = len(self.estimators_)
+        return self
+
+    def _member(self, candidate, norms, y_index, priority, n_timepoints):
+        """A fitted BOSSClassifier from a search result, without refitting."""
+        _, norm_index, window, length, breakpoints, vocabulary, histograms = candidate
+        params = {
+            "window_size": int(window),
+            "word_length": int(length),
+            "alphabet_size": self.alphabet_size,
+            "norm_mean": norms[norm_index],
+        }
+        sfa = SFA(**params)
+        sfa.window_size_, sfa.breakpoints_ = int(window), breakpoints
+        boss = BOSS(**params)
+        boss.sfa_, boss.vocabulary_ = sfa, vocabulary
+        boss._n_features_out = vocabulary.size
+        member = BOSSClassifier(**params, random_state=self.random_state)
+        member.boss_, member.histograms_ = boss, histograms
+        member.classes_, member.y_index_, member.priority_ = (
+            self.classes_, y_index, priority)  # fmt: skip
+        for estimator in (sfa, boss, member):
+            estimator.n_features_in_ = n_timepoints
+        return member
+
+    def predict_proba(self, X):
+        """Fraction of the members voting for each class.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_series, n_timepoints) or (n_series, 1, n_t)
+
+        Returns
+        -------
+        proba : ndarray of shape (n_series, n_classes)
+        """
+        check_is_fitted(self)
+        X = check_series(self, X, reset=False)
+        n_chunks = min(effective_n_jobs(self.n_jobs), self.n_estimators_)
+        votes = np.concatenate(
+            Parallel(n_jobs=n_chunks)(
+                delayed(_votes)(self.estimators_[i::n_chunks], X)
+                for i in range(n_chunks)
+            )
+        )
+        proba = np.zeros((X.shape[0], self.classes_.size))
+        for member_votes in votes:
+            proba[np.arange(X.shape[0]), member_votes] += 1.0
+        return proba / votes.shape[0]
+
+    def predict(self, X):
+        """Majority vote of the members (the lowest class label on a tie).
+
+        Parameters
+        ----------
+        X : array-like of shape (n_series, n_timepoints) or (n_series, 1, n_t)
+
+        Returns
+        -------
+        y : ndarray of shape (n_series,)
+        """
+        proba = self.predict_proba(X)
+        return self.classes_[proba.argmax(axis=1)]
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.three_d_array = True
+        # Words of a few-sample "series" cannot separate tabular blobs.
+        tags.classifier_tags.poor_score = True
+        return tags

@@ -1,0 +1,331 @@
+"""Symbolic Fourier Approximation (SFA) of sliding windows (Schäfer 2015)."""
+
+import numbers
+
+import numpy as np
+from sklearn.base import BaseEstimator, TransformerMixin
+from sklearn.utils.validation import check_is_fitted, validate_data
+
+from pdm2learn._validation import squeeze_channel
+
+__all__ = ["SFA"]
+
+# Windows whose standard deviation is below this fraction of the series' own
+# scale are constant up to rounding: they are not divided by their std.
+_FLAT = 1e-8
+
+
+def check_series(estimator, X, reset):
+    """Validate waveforms, 2-D or single-channel 3-D, as float64 or float32."""
+    X = squeeze_channel(X)
+    return validate_data(
+        estimator, X, reset=reset, dtype=[np.float64, np.float32], order="C"
+    )
+
+
+def resolve_window(window_size, n_timepoints):
+    """Window length in samples from an int (samples) or a float (fraction)."""
+    if isinstance(window_size, numbers.Integral) and not isinstance(window_size, bool):
+        window = int(window_size)
+    elif isinstance(window_size, numbers.Real) and 0 < window_size <= 1:
+        window = max(2, round(window_size * n_timepoints))
+    else:
+        raise ValueError(
+            "window_size must be an int (samples) or a float in (0, 1] (fraction "
+            f"of the series length), got {window_size!r}."
+        )
+    if window < 2:
+        raise ValueError(f"window_size must be at least 2 samples, got {window}.")
+    if window > n_timepoints:
+        raise ValueError(
+            f"window_size={window} samples is longer than the {n_timepoints}-sample "
+            "series; use a shorter window or a float fraction of the length."
+        )
+    return window
+
+
+def n_fourier_values(window, norm_mean):
+    """Real Fourier values a window of ``window`` samples carries.
+
+    The real and imaginary parts of the coefficients 0 … ⌊w/2⌋, without the
+    imaginary parts of the DC and (even w) Nyquist terms, which are zero: w
+    values in all, one fewer when the mean is removed (no DC term).
+    """
+    return window - int(bool(norm_mean))
+
+
+def check_word(word_length, alphabet_size, window, norm_mean):
+    """Validate the word parameters against a window length."""
+    for name, value, low in (("word_length", word_length, 1),
+                             ("alphabet_size", alphabet_size, 2)):  # fmt: skip
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, numbers.Integral)
+            or value < low
+        ):
+            raise ValueError(f"{name} must be an integer >= {low}, got {value!r}.")
+    if alphabet_size**word_length >= 2**62:
+        raise ValueError(
+            f"alphabet_size**word_length = {alphabet_size}**{word_length} words do "
+            "not fit a 62-bit code; shorten the word or the alphabet."
+        )
+    available = n_fourier_values(window, norm_mean)
+    if word_length > available:
+        raise ValueError(
+            f"word_length={word_length} needs {word_length} Fourier values, but a "
+            f"{window}-sample window has {available} (norm_mean={bool(norm_mean)}); "
+            "lower word_length or raise window_size."
+        )
+
+
+def _value_order(n_values, norm_mean, window):
+    """(coefficient index, imaginary?) of the first ``n_values`` Fourier values."""
+    order, k = [], int(bool(norm_mean))
+    while len(order) < n_values:
+        order.append((k, 0))
+        if k != 0 and 2 * k != window:
+            order.append((k, 1))
+        k += 1
+    return order[:n_values]
+
+
+def fourier_values(X, window, n_values, norm_mean):
+    """Leading Fourier values of every sliding window of every series.
+
+    Each window (stride 1) is divided by its standard deviation (and, with
+    ``norm_mean``, its mean is removed, i.e. its DC term dropped), and
+    transformed with ``X_k = Σ_j x_j exp(−2πi k j / w)``. All windows are
+    computed at once from cumulative sums, in O(n) per series and coefficient
+    whatever the window length: with ``y_j = x_j exp(−2πi k j / w)``,
+    ``X_k(s) = exp(2πi k s / w) · (Y_{s+w} − Y_s)``, ``Y`` the cumulative sum.
+
+    Parameters
+    ----------
+    X : ndarray of shape (n_series, n_timepoints)
+    window : int
+    n_values : int
+    norm_mean : bool
+
+    Returns
+    -------
+    values : ndarray of shape (n_series, n_timepoints - window + 1, n_values)
+        Real and imaginary parts interleaved, lowest frequency first.
+    """
+    x = np.asarray(X, dtype=np.float64)
+    x = x - x.mean(axis=1, keepdims=True)  # conditions the cumulative sums
+    n_series, n = x.shape
+    n_windows = n - window + 1
+    order = _value_order(n_values, norm_mean, window)
+    k0 = order[0][0]
+    ks = np.arange(k0, order[-1][0] + 1)
+    # Phases from the exact integer (j·k mod w), so large j lose no precision.
+    turns = (np.arange(n)[:, None] * ks[None, :]) % window
+    phase = np.exp(-2j * np.pi * turns / window)  # (n, K)
+    cum = np.zeros((n_series, n + 1, ks.size), dtype=np.complex128)
+    np.cumsum(x[:, :, None] * phase[None], axis=1, out=cum[:, 1:])
+    coefs = cum[:, window:] - cum[:, :n_windows]
+    coefs *= np.conj(phase[:n_windows])[None]
+    # Rolling standard deviation from cumulative sums of x and x².
+    c1 = np.zeros((n_series, n + 1))
+    c2 = np.zeros((n_series, n + 1))
+    np.cumsum(x, axis=1, out=c1[:, 1:])
+    np.cumsum(x * x, axis=1, out=c2[:, 1:])
+    mean = (c1[:, window:] - c1[:, :n_windows]) / window
+    var = (c2[:, window:] - c2[:, :n_windows]) / window - mean**2
+    std = np.sqrt(np.maximum(var, 0.0))
+    scale = np.abs(x).max(axis=1, keepdims=True)
+    std[std <= _FLAT * scale] = 1.0
+    if not norm_mean and k0 == 0:
+        # The DC term of the raw window: the centring above must be undone.
+        offset = np.asarray(X, dtype=np.float64).mean(axis=1, keepdims=True)
+        coefs[:, :, 0] += window * offset
+    parts = np.stack([coefs.real, coefs.imag], axis=-1)  # (N, W, K, 2)
+    index = [(k - k0, imag) for k, imag in order]
+    values = parts[:, :, [i for i, _ in index], [j for _, j in index]]
+    values /= std[:, :, None]
+    return values
+
+
+def learn_breakpoints(values, window, alphabet_size):
+    """Equi-depth (multiple coefficient binning) breakpoints of each value.
+
+    As in Schäfer's reference implementation, the bins are learned on the
+    disjoint windows of the training series (starting at samples 0, w, 2w, …),
+    which are independent samples of the series' local shape. For each of the
+    ``n_values`` positions, the ``alphabet_size − 1`` breakpoints split that
+    position's values into bins of equal count: breakpoint ``a`` is the value at
+    rank ``⌊a·M / c⌋`` of the ``M`` sorted values. A value ``v`` gets symbol
+    ``#{breakpoints ≤ v}``.
+
+    Parameters
+    ----------
+    values : ndarray of shape (n_series, n_windows, n_values)
+        Fourier values of every window (stride 1), from :func:`fourier_values`.
+    window : int
+        Window length in samples (the stride of the disjoint windows).
+    alphabet_size : int
+
+    Returns
+    -------
+    breakpoints : ndarray of shape (n_values, alphabet_size - 1)
+    """
+    flat = values[:, ::window].reshape(-1, values.shape[-1])
+    ranks = (np.arange(1, alphabet_size) * flat.shape[0]) // alphabet_size
+    return np.partition(flat, ranks, axis=0)[ranks].T.copy()
+
+
+def symbolize(values, breakpoints):
+    """Symbols 0 … c−1 of Fourier values, shape ``values.shape``, dtype int64."""
+    symbols = np.empty(values.shape, dtype=np.int64)
+    for i, edges in enumerate(breakpoints):
+        symbols[..., i] = np.searchsorted(edges, values[..., i], side="right")
+    return symbols
+
+
+def word_codes(symbols, alphabet_size, lengths):
+    """Integer codes of the words made of the first ``l`` symbols, each l.
+
+    A word is its symbols read as a base-``alphabet_size`` number, first symbol
+    most significant, so a shorter word is a prefix: ``code_l = code_L // c^(L−l)``.
+
+    Returns
+    -------
+    codes : dict
+        ``{l: ndarray of int64}`` for each ``l`` in ``lengths``.
+    """
+    wanted = set(lengths)
+    codes, code = {}, np.zeros(symbols.shape[:-1], dtype=np.int64)
+    for i in range(max(wanted)):
+        code = code * alphabet_size + symbols[..., i]
+        if i + 1 in wanted:
+            codes[i + 1] = code
+    return codes
+
+
+def word_strings(codes, alphabet_size, word_length):
+    """Letters ('a' = symbol 0) of word codes, as a 1-D array of str."""
+    codes = np.asarray(codes, dtype=np.int64)
+    powers = alphabet_size ** np.arange(word_length - 1, -1, -1, dtype=np.int64)
+    symbols = (codes[:, None] // powers) % alphabet_size
+    letters = np.array([chr(ord("a") + i) for i in range(alphabet_size)])
+    return np.array(["".join(row) for row in letters[symbols]], dtype=object)
+
+
+class SFA(TransformerMixin, BaseEstimator):
+    """Symbolic Fourier Approximation: one word per sliding window.
+
+    Each window of ``window_size`` samples (stride 1) is normalised by its
+    standard deviation (and, with ``norm_mean``, its mean), and its lowest
+    Fourier coefficients give ``word_length`` real values: the real and
+    imaginary parts of coefficients 1, 2, … (0, 1, … without ``norm_mean``;
+    the always-zero imaginary parts of the DC and Nyquist terms are skipped).
+    ``fit`` learns, for each value position separately, the equi-depth
+    breakpoints over the disjoint windows of the training series (multiple
+    coefficient binning, MCB, as in Schäfer's implementation); each value is
+    then replaced by its bin, a symbol from an alphabet of ``alphabet_size``
+    letters. The Fourier coefficients of all windows are
+    computed at once (see :func:`fourier_values`), in float64 whatever the
+    input dtype.
+
+    Parameters
+    ----------
+    window_size : int or float, default=10
+        Window length in samples, or, as a float in (0, 1], as a fraction of the
+        series length (at least 2 samples).
+    word_length : int, default=8
+        Symbols per word (Fourier values kept, l in the paper).
+    alphabet_size : int, default=4
+        Letters of the alphabet (c in the paper).
+    norm_mean : bool, default=True
+        Remove each window's mean (drop the DC coefficient).
+
+    Attributes
+    ----------
+    window_size_ : int
+        Window length in samples.
+    breakpoints_ : ndarray of shape (word_length, alphabet_size - 1)
+        MCB breakpoints of each value position, in units of the window std.
+    n_features_in_ : int
+        Samples per series seen in ``fit`` (n_timepoints, also for 3-D input).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pdm2learn.classification import SFA
+    >>> X = np.sin(np.linspace(0, 6, 40))[None] * [[1.0], [2.0]]
+    >>> SFA(window_size=8, word_length=4).fit_transform(X).shape
+    (2, 33)
+    """
+
+    def __init__(self, window_size=10, word_length=8, alphabet_size=4, norm_mean=True):
+        self.window_size = window_size
+        self.word_length = word_length
+        self.alphabet_size = alphabet_size
+        self.norm_mean = norm_mean
+
+    def fit(self, X, y=None):
+        """Learn the MCB breakpoints from the disjoint training windows.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_series, n_timepoints) or (n_series, 1, n_t)
+            Training series.
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        self : SFA
+        """
+        X = check_series(self, X, reset=True)
+        self.window_size_ = resolve_window(self.window_size, X.shape[1])
+        check_word(self.word_length, self.alphabet_size, self.window_size_,
+                   self.norm_mean)  # fmt: skip
+        values = fourier_values(X, self.window_size_, self.word_length, self.norm_mean)
+        self.breakpoints_ = learn_breakpoints(
+            values, self.window_size_, self.alphabet_size
+        )
+        return self
+
+    def symbols(self, X):
+        """Symbols of every window, shape (n_series, n_windows, word_length).
+
+        Parameters
+        ----------
+        X : array-like of shape (n_series, n_timepoints) or (n_series, 1, n_t)
+
+        Returns
+        -------
+        symbols : ndarray of int64
+            Symbol ``i`` of a window is the bin (0 … alphabet_size − 1) of its
+            ``i``-th Fourier value.
+        """
+        check_is_fitted(self)
+        X = check_series(self, X, reset=False)
+        values = fourier_values(X, self.window_size_, self.word_length, self.norm_mean)
+        return symbolize(values, self.breakpoints_)
+
+    def transform(self, X):
+        """Word of every sliding window, as an integer code.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_series, n_timepoints) or (n_series, 1, n_t)
+
+        Returns
+        -------
+        words : ndarray of shape (n_series, n_timepoints - window_size_ + 1)
+            int64 codes: the symbols read as a base-``alphabet_size`` number, first
+            symbol most significant (e.g. with 4 letters "bad" = 1·16 + 0·4 + 3).
+            :func:`word_strings` turns them into letters.
+        """
+        symbols = self.symbols(X)
+        return word_codes(symbols, self.alphabet_size, [self.word_length])[
+            self.word_length
+        ]
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.three_d_array = True
+        tags.transformer_tags.preserves_dtype = []  # outputs integer words
+        return tags

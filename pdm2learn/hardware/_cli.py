@@ -1,0 +1,191 @@
+"""``pdm2 scan`` and ``pdm2 emulate``: wire with ``add_scan_parser(subparsers)``."""
+
+import json
+import math
+import signal
+import sys
+import threading
+import time
+
+import numpy as np
+
+__all__ = ["Progress", "add_emulate_parser", "add_scan_parser"]
+
+
+class Progress:
+    """Text progress bar: shots done of total, rate and time left."""
+
+    def __init__(self, stream=None, width=30):
+        self.stream = sys.stderr if stream is None else stream
+        self.width = width
+        self._t0 = None
+        self._first = None
+
+    def __call__(self, done, total):
+        now = time.monotonic()
+        if self._t0 is None:
+            self._t0, self._first = now, done - 1
+        n = done - self._first
+        rate = n / (now - self._t0) if now > self._t0 else 0.0
+        left = (total - done) / rate if rate > 0 else math.inf
+        fill = round(self.width * done / total)
+        eta = f"{left:5.0f} s left" if math.isfinite(left) else "  ... s left"
+        self.stream.write(
+            f"\r[{'#' * fill}{'.' * (self.width - fill)}] {done}/{total} shots "
+            f"{rate:6.1f} shots/s {eta}"
+        )
+        if done == total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def _floats(text):
+    """``"0:360:30"`` (start:stop:step, stop excluded) or ``"1,2,3"``."""
+    if ":" in text:
+        start, stop, step = (float(v) for v in text.split(":"))
+        return np.arange(start, stop - 1e-9 * step, step)
+    return np.array([float(v) for v in text.split(",")])
+
+
+def _plan(args):
+    from pdm2learn.hardware import ScanPlan
+
+    if args.plan_file:
+        with open(args.plan_file) as f:
+            return ScanPlan.from_json(f.read())
+    if args.plan == "rotary":
+        return ScanPlan.rotary(np.radians(_floats(args.angles)), _floats(args.z),
+                               x=args.x, y=args.y)  # fmt: skip
+    if args.plan == "raster":
+        return ScanPlan.raster(_floats(args.xs), _floats(args.z), y=args.y)
+    xs = _floats(args.xs)
+    tip = np.column_stack([xs, np.full(xs.size, args.y), np.full(xs.size, args.z0)])
+    zs = _floats(args.z)
+    edge = np.column_stack([np.full(zs.size, args.x), np.full(zs.size, args.y), zs])
+    return ScanPlan.calibration(tip, edge, np.radians(_floats(args.angles)))
+
+
+def _scan(args):
+    from pdm2learn.hardware import (
+        GcodeMotion,
+        RigEmulator,
+        RigError,
+        Scanner,
+        SensorLink,
+        Turntable,
+    )
+
+    plan = _plan(args)
+    rig = None
+    if args.emulate:
+        rig = RigEmulator(args.flavour, time_scale=args.time_scale).start()
+        motion_port, sensor_port = rig.motion_port, rig.sensor_port
+    elif args.motion and args.sensor:
+        motion_port, sensor_port = args.motion, args.sensor
+    else:
+        print(
+            "give --emulate, or both --motion PORT and --sensor PORT", file=sys.stderr
+        )
+        return 2
+    motion = GcodeMotion(motion_port, baudrate=args.baudrate)
+    sensor = SensorLink(sensor_port)
+    table = Turntable.from_config(json.loads(args.turntable), motion=motion)
+    scanner = Scanner(
+        motion, sensor, table, fs=args.fs, n_samples=args.n_samples,
+        n_average=args.n_average, shots_per_point=args.shots_per_point,
+        feedrate=args.feedrate, home=not args.no_home,
+    )  # fmt: skip
+    print(f"{plan!r}: {scanner.n_shots(plan)} shots -> {args.output}", file=sys.stderr)
+    try:
+        summary = scanner.acquire(plan, args.output, resume=args.resume,
+                                  progress=Progress())  # fmt: skip
+    except KeyboardInterrupt:
+        print(f"\ninterrupted; {args.output} is valid. Continue with the same "
+              "command and --resume.", file=sys.stderr)  # fmt: skip
+        return 130
+    except (RigError, FileExistsError, ValueError) as exc:
+        print(f"\nscan stopped: {exc}\n{args.output} holds every shot completed; "
+              "continue with --resume.", file=sys.stderr)  # fmt: skip
+        return 1
+    finally:
+        motion.close()
+        sensor.close()
+        if rig is not None:
+            rig.stop()
+    print(f"{summary.n_recorded}/{summary.n_shots} shots in {summary.path}; "
+          f"{len(summary.lost_frames)} frame(s) lost and re-acquired")  # fmt: skip
+    return 0
+
+
+def add_scan_parser(subparsers):
+    """Add ``scan`` to an ``argparse`` subparsers object; returns the parser."""
+    p = subparsers.add_parser(
+        "scan", help="run a scan plan on the rig (or its emulator) into an HDF5 file"
+    )
+    src = p.add_argument_group("rig")
+    src.add_argument("--emulate", action="store_true", help="use the built-in emulator")
+    src.add_argument("--flavour", choices=("stock", "marlin2"), default="stock")
+    src.add_argument("--time-scale", type=float, default=0.0,
+                     help="emulator time factor (1 = real time)")  # fmt: skip
+    src.add_argument("--motion", metavar="PORT", help="printer board serial port")
+    src.add_argument("--sensor", metavar="PORT", help="sensor controller serial port")
+    src.add_argument("--baudrate", type=int, default=250000)
+    src.add_argument("--turntable", default='{"wiring": "extruder"}',
+                     help="turntable wiring, JSON (docs/hardware.md)")  # fmt: skip
+    plan = p.add_argument_group("plan")
+    plan.add_argument("--plan", choices=("rotary", "raster", "calibration"),
+                      default="rotary")  # fmt: skip
+    plan.add_argument("--plan-file", help="a ScanPlan JSON file (overrides --plan)")
+    plan.add_argument("--angles", default="0:360:30", help="degrees, a:b:step or list")
+    plan.add_argument("--z", default="40", help="heights in mm, a:b:step or list")
+    plan.add_argument("--xs", default="180:220:10", help="x in mm (raster, tips)")
+    plan.add_argument("--x", type=float, default=200.0)
+    plan.add_argument("--y", type=float, default=140.0)
+    plan.add_argument("--z0", type=float, default=50.0, help="tip height in mm")
+    acq = p.add_argument_group("acquisition")
+    acq.add_argument("--fs", type=float, default=10e6, help="sample rate in Hz")
+    acq.add_argument("--n-samples", type=int, default=3200)
+    acq.add_argument("--n-average", type=int, default=1)
+    acq.add_argument("--shots-per-point", type=int, default=1)
+    acq.add_argument("--feedrate", type=float, default=50.0, help="mm/s")
+    acq.add_argument("--no-home", action="store_true")
+    p.add_argument("-o", "--output", required=True, help="scan file (.h5)")
+    p.add_argument("--resume", action="store_true", help="continue an existing file")
+    p.set_defaults(run=_scan)
+    return p
+
+
+def _emulate(args):
+    from pdm2learn.hardware import Faults, RigEmulator
+
+    faults = Faults(**json.loads(args.faults))
+    rig = RigEmulator(args.flavour, faults=faults, time_scale=args.time_scale,
+                      resend_ok=args.resend_ok, seed=args.seed)  # fmt: skip
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    with rig:
+        print(f"motion: {rig.motion_port}\nsensor: {rig.sensor_port}", flush=True)
+        seen = 0
+        while not stop.wait(0.2):
+            for entry in rig.log[seen:]:
+                if args.verbose or entry["event"] != "sensor_frame":
+                    print(entry["event"], entry["text"], flush=True)
+            seen = len(rig.log)
+    return 0
+
+
+def add_emulate_parser(subparsers):
+    """Add ``emulate`` to an ``argparse`` subparsers object; returns the parser."""
+    p = subparsers.add_parser(
+        "emulate", help="serve an emulated rig on pseudo-terminals until stopped"
+    )
+    p.add_argument("--flavour", choices=("stock", "marlin2"), default="stock")
+    p.add_argument("--resend-ok", choices=("always", "never"), default=None)
+    p.add_argument("--time-scale", type=float, default=1.0)
+    p.add_argument("--faults", default="{}",
+                   help='faults as JSON, e.g. \'{"corrupt_rx": 0.01}\'')  # fmt: skip
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("-v", "--verbose", action="store_true", help="log frames too")
+    p.set_defaults(run=_emulate)
+    return p

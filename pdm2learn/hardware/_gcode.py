@@ -1,0 +1,519 @@
+"""G-code motion client for the Marlin-driven stage (``docs/hardware.md``)."""
+
+import logging
+import re
+import time
+from collections import OrderedDict, deque
+from dataclasses import dataclass
+
+from pdm2learn.hardware._errors import (
+    BoardReset,
+    FirmwareError,
+    MotionError,
+    MotionTimeout,
+)
+from pdm2learn.hardware._serial import open_port, read_available, write_all
+
+__all__ = [
+    "CHIRON_LIMITS",
+    "GcodeMotion",
+    "Position",
+    "Reply",
+    "checksum",
+    "format_line",
+    "parse_reply",
+]
+
+logger = logging.getLogger("pdm2learn.hardware.motion")
+
+MAX_LINE = 95  # Marlin MAX_CMD_SIZE 96 incl. NUL
+# Soft endstops of the Chiron (stock and Marlin 2.1 configurations), mm.
+CHIRON_LIMITS = {"x": (-10.0, 410.0), "y": (0.0, 410.0), "z": (0.0, 455.0)}
+_LONG = ("G28", "G29", "G4", "M400", "M109", "M190")
+_FATAL = ("kill()", "halted", "Printer stopped", "MINTEMP", "MAXTEMP", "Thermal")
+_RESEND = re.compile(r"^(?:resend|rs)\b\s*:?\s*(?:N\s*:?\s*)?(-?\d+)", re.IGNORECASE)
+_LAST_LINE = re.compile(r"Last Line:\s*(-?\d+)")
+_AXIS = re.compile(r"\b([XYZE])0?:\s*(-?\d+(?:\.\d*)?)")
+
+
+@dataclass(frozen=True)
+class Reply:
+    """One classified line from the firmware.
+
+    ``kind`` is one of ``"ok"``, ``"resend"`` (``line`` = requested number),
+    ``"error"`` (``last_line`` if given, ``fatal`` for halts/thermal errors),
+    ``"start"``, ``"busy"``, ``"echo"``, ``"position"`` (``position`` =
+    mapping of axis letter to mm) and ``"other"``.
+    """
+
+    kind: str
+    text: str
+    line: int | None = None
+    last_line: int | None = None
+    fatal: bool = False
+    position: dict | None = None
+
+
+def parse_reply(text):
+    """Classify one line received from Marlin. Never raises for a ``str``."""
+    s = text.strip()
+    if s.startswith("ok"):
+        return Reply("ok", s)
+    if (m := _RESEND.match(s)) is not None:
+        return Reply("resend", s, line=int(m.group(1)))
+    if s.startswith("Error:") or s.startswith("!!"):
+        m = _LAST_LINE.search(s)
+        return Reply(
+            "error",
+            s,
+            last_line=int(m.group(1)) if m else None,
+            fatal=any(word in s for word in _FATAL),
+        )
+    if s == "start":
+        return Reply("start", s)
+    if "busy:" in s:
+        return Reply("busy", s)
+    if s.startswith("echo:"):
+        return Reply("echo", s)
+    head = s.split("Count", 1)[0]
+    axes = {k.lower(): float(v) for k, v in _AXIS.findall(head)}
+    if {"x", "y", "z"} <= axes.keys():
+        return Reply("position", s, position=axes)
+    return Reply("other", s)
+
+
+def checksum(data):
+    """Marlin's line checksum: XOR of all bytes before the ``*``."""
+    cs = 0
+    for byte in data.encode("ascii"):
+        cs ^= byte
+    return cs
+
+
+def format_line(number, command):
+    """``N<number> <command>*<checksum>`` without the newline.
+
+    Comments (``;``) are stripped first; lines longer than Marlin's 95
+    characters raise :class:`ValueError`.
+    """
+    command = command.split(";", 1)[0].strip()
+    if not command or "*" in command or "\n" in command:
+        raise ValueError(
+            f"cannot send {command!r}: give one G-code command without '*' or newlines."
+        )
+    body = f"N{number} {command}"
+    line = f"{body}*{checksum(body)}"
+    if len(line) > MAX_LINE:
+        raise ValueError(
+            f"the line {line!r} is {len(line)} characters; Marlin reads at most "
+            f"{MAX_LINE}. Shorten the command (fewer decimals or axes)."
+        )
+    return line
+
+
+@dataclass(frozen=True)
+class Position:
+    """Stage position read back from the firmware: mm (and E in its units)."""
+
+    x: float
+    y: float
+    z: float
+    e: float
+
+
+class GcodeMotion:
+    """Client of a Marlin motion controller over USB serial.
+
+    Follows the practice of mature printer hosts: every line numbered and
+    checksummed, one line in flight (the firmware's ``ok`` releases the next),
+    ``Resend:``/``rs`` answered from a history of sent lines whether or not an
+    ``ok`` follows it (requests for lines never sent are ignored), per-command
+    timeouts that end in :class:`MotionTimeout`, and a ``start`` line in the
+    middle of a session reported as :class:`BoardReset`. Works with the stock
+    Anycubic Chiron firmware (Marlin 1.1, no ``M115`` report, no ``busy:``) and
+    with Marlin 2.1.
+
+    Parameters
+    ----------
+    port : str
+        Device path or pyserial URL of the printer board.
+    baudrate : int, default=250000
+    timeout : float, default=5.0
+        Seconds to wait for the ``ok`` of an ordinary command.
+    home_timeout : float, default=180.0
+        Seconds for ``G28`` (the stock Chiron homes Z at 6 mm/s).
+    wait_timeout : float, default=120.0
+        Seconds for ``M400`` (the longest move of a scan).
+    boot_timeout : float, default=5.0
+        Seconds to wait for ``start`` after opening (the board resets on open).
+    boot_quiet : float, default=0.3
+        Seconds of silence that end the banner after ``start``.
+    probe_after : float, default=3.0
+        Seconds of silence after which an ordinary command's line is sent again
+        (its ``ok`` may have been lost; Marlin rejects the duplicate by line
+        number, which says that the line was received).
+    max_probes : int, default=2
+        Repetitions of a silent command before :class:`MotionTimeout`.
+    resend_ok_wait : float, default=0.5
+        Seconds to wait for the ``ok`` that some firmware sends after
+        ``Resend:`` before going ahead without it.
+    max_resends : int, default=10
+        Requests for the same line after which :class:`MotionError` is raised.
+    limits : dict, default=CHIRON_LIMITS
+        Soft limits ``{"x": (min, max), ...}`` in mm; targets outside raise
+        :class:`ValueError` (Marlin would clamp them silently).
+
+    Attributes
+    ----------
+    banner : list of str
+        Lines the firmware printed after its last reset.
+    firmware : dict
+        ``M115`` fields (``FIRMWARE_NAME`` …); empty for the stock Chiron.
+    sent : list of (int, str)
+        Every numbered command acknowledged, in order: the audit trail.
+    resends : int
+        Lines sent again on request.
+    """
+
+    def __init__(
+        self,
+        port,
+        baudrate=250000,
+        *,
+        timeout=5.0,
+        home_timeout=180.0,
+        wait_timeout=120.0,
+        boot_timeout=5.0,
+        boot_quiet=0.3,
+        probe_after=3.0,
+        max_probes=2,
+        resend_ok_wait=0.5,
+        max_resends=10,
+        limits=CHIRON_LIMITS,
+    ):
+        self.port = port
+        self.baudrate = baudrate
+        self.timeout = timeout
+        self.home_timeout = home_timeout
+        self.wait_timeout = wait_timeout
+        self.boot_timeout = boot_timeout
+        self.boot_quiet = boot_quiet
+        self.probe_after = probe_after
+        self.max_probes = max_probes
+        self.resend_ok_wait = resend_ok_wait
+        self.max_resends = max_resends
+        self.limits = limits
+        self._ser = None
+        self._rx = bytearray()
+        self._lines = deque()
+        self._history = OrderedDict()
+        self._next = 1
+        self._stale = None
+        self.banner = []
+        self.firmware = {}
+        self.sent = []
+        self.resends = 0
+
+    def __repr__(self):
+        return f"{type(self).__name__}({self.port!r})"
+
+    def __enter__(self):
+        self.connect()
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    @property
+    def is_open(self):
+        """Whether the port is open."""
+        return self._ser is not None
+
+    # -- connection --------------------------------------------------------------
+
+    def connect(self):
+        """Open the port (resetting the board), handshake and configure.
+
+        Waits for ``start`` and the banner (or ``boot_timeout``), sends
+        ``N0 M110 N0`` until acknowledged (3 tries), reads ``M115`` and keeps
+        the motors powered (``M84 S0``) in absolute mode (``G90``).
+        """
+        self.close()
+        self._ser = open_port(self.port, self.baudrate)
+        self._rx.clear()
+        self._lines.clear()
+        self._read_banner()
+        self._hello()
+        self.firmware = {}
+        for text in self.send("M115"):
+            if text.startswith("Cap:"):
+                name, _, value = text[4:].partition(":")
+                self.firmware["Cap:" + name] = value
+            elif "FIRMWARE_NAME:" in text:
+                self.firmware.update(
+                    re.findall(r"([A-Z_]+):(.*?)(?=\s+[A-Z_]+:|$)", text)
+                )
+        self.send("M84 S0")
+        self.send("G90")
+        return self
+
+    def close(self):
+        """Close the port (idempotent)."""
+        if self._ser is not None:
+            try:
+                self._ser.close()
+            finally:
+                self._ser = None
+
+    def _read_banner(self):
+        self.banner = []
+        deadline = time.monotonic() + self.boot_timeout
+        started = False
+        while True:
+            now = time.monotonic()
+            end = min(deadline, now + self.boot_quiet) if started else deadline
+            line = self._readline(end)
+            if line is None:
+                return
+            if line == "start":
+                started = True
+                self.banner = []
+            self.banner.append(line)
+
+    def _hello(self):
+        hello = format_line(0, "M110 N0")
+        for _ in range(3):
+            self._write(hello)
+            deadline = time.monotonic() + 2.0
+            while (line := self._readline(deadline)) is not None:
+                reply = parse_reply(line)
+                if reply.kind == "ok":
+                    self._history.clear()
+                    self._next = 1
+                    self._stale = None
+                    return
+                if reply.kind == "start":
+                    self._read_banner()
+                    break
+        raise MotionTimeout(
+            f"no answer to the handshake {hello!r} on {self.port!r} at "
+            f"{self.baudrate} baud; check the port, the baud rate (250000 for the "
+            "Chiron) and that the board is powered."
+        )
+
+    # -- line I/O ----------------------------------------------------------------
+
+    def _require_open(self):
+        if self._ser is None:
+            raise MotionError("the motion controller is not connected: call connect().")
+
+    def _write(self, line):
+        logger.debug("> %s", line)
+        write_all(self._ser, (line + "\n").encode("ascii"))
+
+    def _readline(self, deadline):
+        """Next received line, or None at ``deadline``."""
+        while not self._lines:
+            data = read_available(self._ser, deadline)
+            if data:
+                self._rx += data.replace(b"\0", b"")
+                *lines, rest = self._rx.split(b"\n")
+                self._rx = bytearray(rest)
+                for raw in lines:
+                    text = raw.decode("utf-8", errors="replace").strip()
+                    if text:
+                        logger.debug("< %s", text)
+                        self._lines.append(text)
+            elif time.monotonic() >= deadline:
+                return None
+        return self._lines.popleft()
+
+    def _optional_ok(self):
+        """Consume an ``ok`` that follows a ``Resend:``, if one comes soon."""
+        line = self._readline(time.monotonic() + self.resend_ok_wait)
+        if line is not None and parse_reply(line).kind != "ok":
+            self._lines.appendleft(line)
+
+    # -- commands ----------------------------------------------------------------
+
+    def send(self, command, timeout=None):
+        """Send one G-code command and wait for its ``ok``.
+
+        Parameters
+        ----------
+        command : str
+            One command, e.g. ``"G1 X10 F3000"``.
+        timeout : float or None
+            Seconds to wait; default by command (``home_timeout`` for G28,
+            ``wait_timeout`` for M400, else ``timeout``).
+
+        Returns
+        -------
+        output : list of str
+            Lines the firmware printed for the command before its ``ok``.
+        """
+        self._require_open()
+        word = command.split(None, 1)[0].upper() if command.strip() else ""
+        long_running = word in _LONG
+        if timeout is None:
+            timeout = {"G28": self.home_timeout, "M400": self.wait_timeout}.get(
+                word, self.timeout
+            )
+        number = self._next
+        line = format_line(number, command)
+        self._history[number] = line
+        while len(self._history) > 64:
+            self._history.popitem(last=False)
+        self._next += 1
+        self._write(line)
+        output = self._await_ok(number, command, timeout, long_running)
+        self.sent.append((number, command))
+        return output
+
+    def _await_ok(self, number, command, timeout, long_running):
+        if self._stale is not None and self._stale[0] < number - 1:
+            self._stale = None  # their answers came before the last ok
+        start = time.monotonic()
+        deadline = start + timeout
+        hard_deadline = start + 4 * timeout  # busy: keepalives extend up to this
+        cursor = number  # line in flight (earlier lines when asked to resend)
+        output = []
+        probes = 0
+        requests = {}
+        last_heard = start
+        while True:
+            # Silence is probed by sending the line again; long commands back
+            # off (their ok legitimately takes a while) and never run out.
+            wait_until = min(deadline, last_heard + self.probe_after * 2 ** (
+                probes if long_running else 0))  # fmt: skip
+            text = self._readline(wait_until)
+            now = time.monotonic()
+            if text is None:
+                if now >= deadline or (probes >= self.max_probes and not long_running):
+                    raise MotionTimeout(
+                        f"no 'ok' for {command!r} (line {number}) within "
+                        f"{now - start:.1f} s on {self.port!r}; the controller is "
+                        "stalled or the link is down. Check the printer, reconnect "
+                        "and home again."
+                    )
+                probes += 1
+                line, count = self._stale if self._stale else (cursor, 0)
+                self._stale = (cursor, count + 1 if line == cursor else 1)
+                self._write(self._history[cursor])
+                last_heard = now
+                continue
+            last_heard = now
+            reply = parse_reply(text)
+            if reply.kind == "ok":
+                if cursor == number:
+                    return output
+                cursor += 1
+                self._write(self._history[cursor])
+            elif reply.kind == "resend":
+                asked = reply.line
+                if self._stale is not None and asked == self._stale[0] + 1:
+                    # The answer to a duplicate sent while waiting: the firmware
+                    # has line asked - 1.
+                    line, count = self._stale
+                    self._stale = (line, count - 1) if count > 1 else None
+                    self._optional_ok()
+                    if line == cursor == number:
+                        return output
+                    continue
+                if asked == cursor + 1 and cursor == number:
+                    self._optional_ok()  # the firmware already has our line
+                    return output
+                if asked not in self._history or asked > cursor:
+                    logger.info("ignoring request for line %s never sent", asked)
+                    continue
+                requests[asked] = requests.get(asked, 0) + 1
+                if requests[asked] > self.max_resends:
+                    raise MotionError(
+                        f"the firmware asked {requests[asked]} times for line "
+                        f"{asked} ({self._history[asked]!r}); the link is too "
+                        "noisy. Check the USB cable and grounding."
+                    )
+                self._optional_ok()
+                cursor = asked
+                self.resends += 1
+                self._write(self._history[cursor])
+            elif reply.kind == "start":
+                self.close()
+                raise BoardReset(
+                    f"the motion controller on {self.port!r} reset while running "
+                    f"{command!r}: its position is lost. Reconnect, home (G28) and "
+                    "resume the scan."
+                )
+            elif reply.kind == "error":
+                if reply.fatal:
+                    raise FirmwareError(
+                        f"the firmware stopped: {reply.text!r}. Fix the cause "
+                        "(thermistor, endstops), then reset the board or send M999."
+                    )
+                if "Line Number" in text or "checksum" in text.lower():
+                    continue  # a Resend follows (or, for a missing N, a probe)
+                raise MotionError(
+                    f"the firmware reported {reply.text!r} for {command!r}."
+                )
+            elif reply.kind == "busy":
+                deadline = min(hard_deadline, max(deadline, now + self.timeout))
+            else:
+                output.append(text)
+
+    # -- motion ------------------------------------------------------------------
+
+    def home(self, axes="XYZ"):
+        """Home the given axes (``G28``); the stock Chiron takes over a minute."""
+        axes = "".join(sorted(set(axes.upper())))
+        if not axes or set(axes) - set("XYZ"):
+            raise ValueError(f"axes must be letters from 'XYZ', got {axes!r}.")
+        self.send("G28" if axes == "XYZ" else "G28 " + " ".join(axes))
+
+    def move_to(self, x=None, y=None, z=None, feedrate=None):
+        """Linear move to absolute coordinates in mm at ``feedrate`` mm/s.
+
+        Returns as soon as the firmware has queued the move; call :meth:`wait`
+        or :meth:`position` to know that it has finished.
+        """
+        words = ["G1"]
+        for axis, value in (("x", x), ("y", y), ("z", z)):
+            if value is None:
+                continue
+            low, high = self.limits[axis]
+            if not low <= value <= high:
+                raise ValueError(
+                    f"{axis}={value!r} mm is outside the stage's soft limits "
+                    f"[{low:g}, {high:g}] mm; Marlin would clamp it silently. Move "
+                    "the plan inside the limits."
+                )
+            words.append(f"{axis.upper()}{value:.3f}")
+        if len(words) == 1:
+            raise ValueError("give at least one of x, y, z (mm).")
+        if feedrate is not None:
+            if not feedrate > 0:
+                raise ValueError(f"feedrate must be > 0 mm/s, got {feedrate!r}.")
+            words.append(f"F{feedrate * 60:.0f}")
+        self.send(" ".join(words))
+
+    def wait(self):
+        """Block until all queued moves have finished (``M400``)."""
+        self.send("M400")
+
+    def position(self):
+        """Wait for the moves to finish (``M400``), then read ``M114``.
+
+        Returns
+        -------
+        position : Position
+            x, y, z in mm and the extruder axis e in its units.
+        """
+        self.wait()
+        for _ in range(3):  # a garbled position line is read again
+            for text in self.send("M114"):
+                reply = parse_reply(text)
+                if reply.kind == "position":
+                    p = reply.position
+                    return Position(p["x"], p["y"], p["z"], p.get("e", 0.0))
+        raise MotionError(
+            "M114 returned no position line in 3 tries; is this a Marlin firmware?"
+        )

@@ -1,0 +1,304 @@
+"""The hardware source: runs a scan plan on the rig, shot by shot, to disk."""
+
+import logging
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from sklearn.utils import Bunch
+
+from pdm2learn.hardware._plans import ScanPlan
+
+__all__ = ["Scanner", "Shot"]
+
+logger = logging.getLogger("pdm2learn.hardware.scanner")
+
+
+@dataclass(frozen=True)
+class Shot:
+    """One recorded shot.
+
+    Attributes
+    ----------
+    shot, point, repeat : int
+        Index of the shot in the scan, of its plan point, and of the shot at
+        that point.
+    frame : int
+    kind : str
+    target : ndarray (3,)
+        Commanded stage position in mm.
+    position : ndarray (3,)
+        Position read back (``M400`` then ``M114``) in mm.
+    target_angle, angle : float
+        Commanded and read-back turntable angle in rad.
+    waveform : ndarray of int16
+        ADC codes (times ``lsb`` of the controller: volts).
+    fs : float
+        Sample rate in Hz.
+    seq : int
+        Frame sequence number.
+    t_trigger : float
+        Trigger time in s since the sensor controller booted.
+    t_host : float
+        Host time (Unix s) when the waveform arrived.
+    n_average : int
+    clipped : bool
+    lost_frames : tuple of int
+        Waveform frames lost (and re-acquired) for this shot.
+    """
+
+    shot: int
+    point: int
+    repeat: int
+    frame: int
+    kind: str
+    target: np.ndarray
+    position: np.ndarray
+    target_angle: float
+    angle: float
+    waveform: np.ndarray
+    fs: float
+    seq: int
+    t_trigger: float
+    t_host: float
+    n_average: int
+    clipped: bool
+    lost_frames: tuple
+
+    def row(self):
+        """The shot as a mapping of the scan file's fields."""
+        return {
+            name: getattr(self, name)
+            for name in ("shot", "point", "repeat", "frame", "kind", "target",
+                         "position", "target_angle", "angle", "seq", "t_trigger",
+                         "t_host", "n_average", "clipped")
+        } | {"waveforms": self.waveform}  # fmt: skip
+
+
+class Scanner:
+    """Runs scan plans on the rig: move, wait, read back, trigger, record.
+
+    For each plan point the scanner turns the table (if the angle changed),
+    moves the stage, waits for the motion to finish and reads the position back
+    (``M400``, ``M114``), waits ``settle`` s and acquires ``shots_per_point``
+    averaged waveforms.
+
+    Parameters
+    ----------
+    motion : GcodeMotion
+    sensor : SensorLink
+    turntable : Turntable or None
+    fs : float, default=10e6
+        Requested sample rate in Hz.
+    n_samples : int, default=3200
+        Samples per waveform.
+    n_average : int, default=1
+        Shots the controller averages into each waveform.
+    shots_per_point : int, default=1
+        Waveforms recorded at each point.
+    feedrate : float, default=50.0
+        Stage speed in mm/s.
+    settle : float, default=0.0
+        Seconds to wait after arriving before the first shot.
+    home : bool, default=True
+        Home the stage (``G28``) at the start of every scan and resume.
+    software_trigger : bool, default=True
+        ``TRIG`` the controller (true) or ``ARM`` it for the laser's hardware
+        trigger (false).
+    temperature : float or None, default=None
+        Air temperature in °C to record if the controller has no sensor.
+    """
+
+    def __init__(
+        self, motion, sensor, turntable=None, *, fs=10e6, n_samples=3200,
+        n_average=1, shots_per_point=1, feedrate=50.0, settle=0.0, home=True,
+        software_trigger=True, temperature=None,
+    ):  # fmt: skip
+        if int(shots_per_point) != shots_per_point or shots_per_point < 1:
+            raise ValueError(
+                f"shots_per_point must be an integer >= 1, got {shots_per_point!r}."
+            )
+        self.motion = motion
+        self.sensor = sensor
+        self.turntable = turntable
+        self.fs = fs
+        self.n_samples = n_samples
+        self.n_average = n_average
+        self.shots_per_point = int(shots_per_point)
+        self.feedrate = feedrate
+        self.settle = settle
+        self.home = home
+        self.software_trigger = software_trigger
+        self.temperature = temperature
+        self.metadata = {}
+
+    def __repr__(self):
+        return f"{type(self).__name__}({self.motion!r}, {self.sensor!r})"
+
+    def n_shots(self, plan):
+        """Shots a plan takes."""
+        return len(plan) * self.shots_per_point
+
+    def prepare(self, angle=0.0):
+        """Connect, home, declare the table's ``angle`` (rad), configure the sensor.
+
+        Returns
+        -------
+        metadata : dict
+            What a scan file records about the rig.
+        """
+        if not self.motion.is_open:
+            self.motion.connect()
+        if self.home:
+            self.motion.home()
+        if self.turntable is not None:
+            self.turntable.setup(angle)
+        if not self.sensor.is_open:
+            self.sensor.open()
+        fs = self.sensor.set_sample_rate(self.fs)
+        self.sensor.set_record_length(self.n_samples)
+        self.sensor.set_averaging(self.n_average)
+        temperature = self.sensor.temperature()
+        from pdm2learn import __version__
+
+        self.metadata = {
+            "fs": fs,
+            "n_samples": int(self.n_samples),
+            "n_average": int(self.n_average),
+            "waveform_scale": float(self.sensor.info.get("lsb", 1.0)),
+            "temperature": self.temperature if temperature is None else temperature,
+            "sensor": dict(self.sensor.info),
+            "motion_firmware": dict(self.motion.firmware)
+            or {"banner": self.motion.banner},
+            "software_version": __version__,
+        }
+        return self.metadata
+
+    def scan(self, plan, start=0, angle=0.0):
+        """Run ``plan`` from shot ``start``; yield each :class:`Shot` as it comes.
+
+        ``angle`` (rad) is where the table stands now (0 for a new scan).
+        """
+        if not isinstance(plan, ScanPlan):
+            raise TypeError(f"plan must be a ScanPlan, got {type(plan).__name__}.")
+        self.prepare(angle)
+        spp = self.shots_per_point
+        here = None
+        for index in range(start, self.n_shots(plan)):
+            point, repeat = divmod(index, spp)
+            if here is None or repeat == 0:
+                here = self._go(plan, point)
+            position, read_angle = here
+            wave = self.sensor.acquire(software_trigger=self.software_trigger)
+            yield Shot(
+                shot=index, point=point, repeat=repeat,
+                frame=int(plan.frames[point]), kind=plan.kinds[point],
+                target=plan.targets[point].copy(), position=position,
+                target_angle=float(plan.angles[point]), angle=read_angle,
+                waveform=wave.samples, fs=wave.fs, seq=wave.seq,
+                t_trigger=wave.t_trigger, t_host=wave.t_host,
+                n_average=wave.n_average, clipped=wave.clipped,
+                lost_frames=wave.lost,
+            )  # fmt: skip
+
+    def _go(self, plan, point):
+        target_angle = float(plan.angles[point])
+        if self.turntable is not None and target_angle != self.turntable.angle:
+            self.turntable.rotate_to(target_angle)
+        x, y, z = plan.targets[point]
+        self.motion.move_to(x=x, y=y, z=z, feedrate=self.feedrate)
+        pos = self.motion.position()
+        angle = (
+            self.turntable.angle_from(pos)
+            if self.turntable is not None
+            else target_angle
+        )
+        if self.settle:
+            time.sleep(self.settle)
+        return np.array([pos.x, pos.y, pos.z]), angle
+
+    def acquire(self, plan, path, resume=False, progress=None):
+        """Run ``plan``, appending every shot to the scan file ``path``.
+
+        Each shot is written and flushed as it arrives, so an interruption
+        (Ctrl-C, a lost device, a killed process) leaves a valid file with
+        every completed shot; ``resume=True`` continues from what the file
+        holds (the plan must be the same).
+
+        Parameters
+        ----------
+        plan : ScanPlan
+        path : str or Path
+        resume : bool, default=False
+            Continue an existing file; without it an existing file is an error.
+        progress : callable or None
+            Called as ``progress(done, total)`` after every shot.
+
+        Returns
+        -------
+        summary : Bunch
+            ``path``, ``n_shots`` (planned), ``n_recorded`` (in the file),
+            ``lost_frames`` (seq numbers lost during this run) and ``complete``.
+        """
+        from pdm2learn.datasets._scan import ScanWriter
+
+        path = Path(path)
+        total = self.n_shots(plan)
+        writer, start, angle = None, 0, 0.0
+        if path.exists():
+            if not resume:
+                raise FileExistsError(
+                    f"{path} exists; pass resume=True to continue it or choose "
+                    "another path."
+                )
+            writer = ScanWriter.open(path)
+            stored = writer.attrs.get("plan")
+            if stored is None or ScanPlan.from_json(stored) != plan:
+                writer.close()
+                raise ValueError(
+                    f"{path} holds a different plan; resume it with the plan it "
+                    "was started with (datasets.load_scan(path).plan)."
+                )
+            if len(writer):
+                start = int(writer.column("shot")[-1]) + 1
+                angle = float(writer.column("angle")[-1])
+        lost = []
+        try:
+            shots = self.scan(plan, start=start, angle=angle)
+            for shot in shots:
+                if writer is None:
+                    writer = ScanWriter(path, self._fields(), self._attrs(plan))
+                writer.append(shot.row(), shot.lost_frames)
+                lost.extend(shot.lost_frames)
+                if progress is not None:
+                    progress(shot.shot + 1, total)
+            n_recorded = len(writer) if writer is not None else 0
+        finally:
+            if writer is not None:
+                writer.close()
+        return Bunch(
+            path=path, n_shots=total, n_recorded=n_recorded, lost_frames=lost,
+            complete=n_recorded == total,
+        )  # fmt: skip
+
+    def _fields(self):
+        n = int(self.n_samples)
+        return {
+            "shot": ("i8", ()), "point": ("i8", ()), "repeat": ("i4", ()),
+            "frame": ("i4", ()), "kind": ("S8", ()), "target": ("f8", (3,)),
+            "position": ("f8", (3,)), "target_angle": ("f8", ()),
+            "angle": ("f8", ()), "seq": ("u4", ()), "t_trigger": ("f8", ()),
+            "t_host": ("f8", ()), "n_average": ("u2", ()), "clipped": ("?", ()),
+            "waveforms": ("i2", (n,)),
+        }  # fmt: skip
+
+    def _attrs(self, plan):
+        return {
+            **self.metadata,
+            "plan": plan.to_json(),
+            "n_planned": self.n_shots(plan),
+            "shots_per_point": self.shots_per_point,
+            "feedrate": self.feedrate,
+            "source": "pdm2learn.hardware.Scanner",
+        }

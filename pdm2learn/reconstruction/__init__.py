@@ -1,0 +1,5 @@
+"""Object reconstruction from calibrated ranging (paper §V-D/E)."""
+
+from pdm2learn.reconstruction._reconstructor import Reconstructor, contour_error
+
+__all__ = ["Reconstructor", "contour_error"]

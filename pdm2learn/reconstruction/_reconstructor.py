@@ -1,0 +1,218 @@
+"""Calibrated points, contours and exports from ranged shots (paper §V-D/E)."""
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import least_squares
+from sklearn.base import BaseEstimator
+from sklearn.utils.validation import check_is_fitted
+
+__all__ = ["Reconstructor", "contour_error"]
+
+_POSE = ("sx", "sy", "sz", "theta")
+
+
+class Reconstructor(BaseEstimator):
+    """Turn ranged shots into object-frame points, per modality.
+
+    Each shot's distance per modality, stage position and turntable reading
+    are mapped by a fitted calibrator (``X = S + d v``, rotated back about the
+    turntable axis) to the object frame. A shot where a modality did not
+    respond (``NaN`` distance) is dropped from that modality, never guessed.
+
+    Parameters
+    ----------
+    calibrator : TurntableCalibrator
+        A fitted calibrator (anything with ``transform(table) → x, y, z``).
+    modalities : tuple of str, default=("oa", "us")
+        Modalities to reconstruct; their distances are the columns ``d_<m>``.
+
+    Attributes
+    ----------
+    modalities_ : list of str
+        Modalities present in the data given to ``fit``.
+    """
+
+    def __init__(self, calibrator=None, modalities=("oa", "us")):
+        self.calibrator = calibrator
+        self.modalities = modalities
+
+    def fit(self, X, y=None):
+        """Check the calibrator and the shot table's columns.
+
+        Parameters
+        ----------
+        X : pandas.DataFrame
+            Shots with ``sx``, ``sy``, ``sz`` (mm), ``theta`` (rad), ``d_<m>``
+            (mm) per modality and optionally ``slice`` (scan-slice id).
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        self : Reconstructor
+        """
+        if self.calibrator is None:
+            raise ValueError(
+                "Reconstructor needs a fitted calibrator: "
+                "Reconstructor(calibrator=TurntableCalibrator().fit(points))."
+            )
+        check_is_fitted(self.calibrator)
+        self._check(X)
+        self.modalities_ = [m for m in self.modalities if f"d_{m}" in X.columns]
+        if not self.modalities_:
+            raise ValueError(
+                f"The shot table has no distance column among "
+                f"{', '.join('d_' + m for m in self.modalities)}."
+            )
+        return self
+
+    @staticmethod
+    def _check(X):
+        if not isinstance(X, pd.DataFrame) or any(c not in X.columns for c in _POSE):
+            raise ValueError(
+                "Expected a pandas DataFrame of shots with columns sx, sy, sz (mm), "
+                "theta (rad) and d_oa / d_us (mm)."
+            )
+
+    def transform(self, X):
+        """Object-frame points of every shot and responding modality.
+
+        Returns
+        -------
+        points : pandas.DataFrame
+            Columns ``shot`` (row label in ``X``), ``modality``, ``slice``,
+            ``x``, ``y``, ``z`` (mm).
+        """
+        check_is_fitted(self)
+        self._check(X)
+        parts = []
+        for m in self.modalities_:
+            distance = X[f"d_{m}"].to_numpy(float)
+            keep = np.isfinite(distance)
+            shots = X.loc[keep, list(_POSE)].assign(d=distance[keep])
+            xyz = self.calibrator.transform(shots)
+            part = xyz.assign(
+                shot=shots.index,
+                modality=m,
+                slice=X.loc[keep, "slice"].to_numpy() if "slice" in X else 0,
+            )
+            parts.append(part[["shot", "modality", "slice", "x", "y", "z"]])
+        return pd.concat(parts, ignore_index=True)
+
+    def contours(self, points):
+        """Points ordered into contours, one per modality and scan slice.
+
+        Within a slice the points are ordered by their polar angle about the
+        turntable axis (the order in which a turntable scan meets them).
+
+        Returns
+        -------
+        contours : dict
+            ``{(modality, slice): ndarray (n, 3)}`` in mm.
+        """
+        out = {}
+        for key, group in points.groupby(["modality", "slice"], sort=True):
+            xyz = group[["x", "y", "z"]].to_numpy(float)
+            order = np.argsort(np.arctan2(xyz[:, 1], xyz[:, 0]))
+            out[key] = xyz[order]
+        return out
+
+    def export(self, points, path):
+        """Write points to ``.ply`` (ASCII, with a modality property) or ``.csv``."""
+        path = Path(path)
+        if path.suffix.lower() == ".csv":
+            points.to_csv(path, index=False)
+        elif path.suffix.lower() == ".ply":
+            codes = {m: i for i, m in enumerate(sorted(points["modality"].unique()))}
+            header = [
+                "ply",
+                "format ascii 1.0",
+                "comment units mm; modality " + " ".join(
+                    f"{i}={m}" for m, i in codes.items()
+                ),
+                f"element vertex {len(points)}",
+                "property float x",
+                "property float y",
+                "property float z",
+                "property uchar modality",
+                "end_header",
+            ]
+            body = [
+                f"{x:.5f} {y:.5f} {z:.5f} {codes[m]}"
+                for x, y, z, m in points[["x", "y", "z", "modality"]].itertuples(
+                    index=False
+                )
+            ]
+            path.write_text("\n".join(header + body) + "\n")
+        else:
+            raise ValueError(
+                f"Unknown export format {path.suffix!r}: use .ply or .csv."
+            )
+        return path
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.two_d_array = False
+        return tags
+
+
+def _segment_distance(points, contour):
+    """Distance from each 2-D point to the closed polygon ``contour``."""
+    a = contour
+    b = np.roll(contour, -1, axis=0)
+    ab = b - a
+    rel = points[:, None, :] - a[None]
+    t = np.clip(np.einsum("nmk,mk->nm", rel, ab) / np.einsum("mk,mk->m", ab, ab), 0, 1)
+    nearest = a[None] + t[..., None] * ab[None]
+    return np.linalg.norm(points[:, None, :] - nearest, axis=2).min(axis=1)
+
+
+def contour_error(points, contour, register=True):
+    """Distance from each reconstructed point to its ground-truth contour line.
+
+    The paper's metric ``e = d(X_ij, E_i)`` (§V-D). The ground truth is what a
+    lab measures with a caliper: the object's cross-section shape, not where
+    it stands on the turntable, so with ``register=True`` the contour is
+    first placed (2-D rotation and translation) to fit the points best.
+
+    Parameters
+    ----------
+    points : array-like of shape (n, 2) or (n, 3)
+        Reconstructed points in mm; only ``x`` and ``y`` are used.
+    contour : array-like of shape (m, 2)
+        Vertices of the closed ground-truth polygon in mm.
+    register : bool, default=True
+        Fit the contour's pose to the points before measuring.
+
+    Returns
+    -------
+    errors : ndarray of shape (n,)
+        Distances in mm.
+    """
+    points = np.asarray(points, dtype=float)[:, :2]
+    contour = np.asarray(contour, dtype=float)
+    if len(points) == 0 or not np.all(np.isfinite(points)):
+        raise ValueError("points must be a non-empty array of finite coordinates.")
+    if contour.ndim != 2 or contour.shape[0] < 2 or contour.shape[1] != 2:
+        raise ValueError("contour must be an (m, 2) array of polygon vertices.")
+    if not register:
+        return _segment_distance(points, contour)
+
+    def moved(p):
+        c, s = np.cos(p[0]), np.sin(p[0])
+        return contour @ np.array([[c, s], [-s, c]]) + p[1:]
+
+    shift = points.mean(axis=0) - contour.mean(axis=0)
+    best = None
+    for start in np.radians([0.0, 45.0, 90.0, 135.0]):
+        fit = least_squares(
+            lambda p: _segment_distance(points, moved(p)),
+            np.array([start, *shift]),
+            loss="soft_l1",
+            f_scale=0.2,
+        )
+        if best is None or fit.cost < best.cost:
+            best = fit
+    return _segment_distance(points, moved(best.x))

@@ -1,0 +1,275 @@
+"""Beam and turntable calibration: accuracy, gauge, ambiguity, degenerate input.
+
+Ground truth is what a lab knows at the end of a simulated run: the rig's
+hidden ``v``, ``n`` and ``X_R`` (``data.truth``), compared with the estimates.
+"""
+
+import pickle
+
+import numpy as np
+import pandas as pd
+import pytest
+from sklearn.base import clone
+from sklearn.utils import estimator_checks as checks
+
+from pdm2learn.calibration import (
+    BeamCalibrator,
+    TurntableCalibrator,
+    center_points,
+    raw_points,
+)
+from pdm2learn.datasets import make_calibration, make_ranging
+from pdm2learn.pipeline import make_ranging_pipeline
+from pdm2learn.simulation._rig import CalibrationRig
+
+
+def angle_deg(a, b):
+    return np.degrees(np.arccos(np.clip(abs(a @ b), 0.0, 1.0)))
+
+
+def perpendicular_error(center, truth):
+    error = center - truth["center"]
+    return np.linalg.norm(error - (error @ truth["n"]) * truth["n"])
+
+
+def errors(v, n, center, truth):
+    return (
+        angle_deg(v, truth["v"]),
+        angle_deg(n, truth["n"]),
+        perpendicular_error(center, truth),
+    )
+
+
+@pytest.fixture(scope="module")
+def monte_carlo():
+    """40 runs of the paper's design: 4 tip centres, 2 × 7 edge centres, θ = π."""
+    joint, linear, predicted = [], [], []
+    for seed in range(40):
+        data = make_calibration(mode="centers", random_state=seed)
+        cal = TurntableCalibrator().fit(data.points)
+        joint.append(errors(cal.v_, cal.n_, cal.center_, data.truth))
+        linear.append(errors(*cal.linear_.values(), data.truth))
+        cov = cal.covariance_
+        predicted.append(
+            [np.trace(cov[0:3, 0:3]), np.trace(cov[3:6, 3:6]), np.trace(cov[6:, 6:])]
+        )
+    return np.array(joint), np.array(linear), np.array(predicted)
+
+
+def test_accuracy_meets_acceptance(monte_carlo):
+    joint, _, _ = monte_carlo
+    v, n, center = np.median(joint, axis=0)
+    assert v <= 0.2
+    assert n <= 0.15
+    assert center <= 0.03
+
+
+def test_joint_fit_at_least_as_good_as_linear(monte_carlo):
+    joint, linear, _ = monte_carlo
+    assert np.all(joint.mean(axis=0) <= 1.01 * linear.mean(axis=0))
+
+
+def test_reported_covariance_matches_spread(monte_carlo):
+    joint, _, predicted = monte_carlo
+    empirical = np.sqrt(np.mean(np.radians(joint[:, :2]) ** 2, axis=0))
+    empirical = np.append(empirical, np.sqrt(np.mean(joint[:, 2] ** 2)))
+    reported = np.sqrt(predicted.mean(axis=0))
+    np.testing.assert_allclose(reported, empirical, rtol=0.3)
+
+
+def test_joint_fit_uses_the_weights():
+    # One edge frame has five times the depth noise: weighting it down beats
+    # the unweighted linear solution.
+    rig = CalibrationRig()
+    joint, linear = [], []
+    for seed in range(30):
+        points = rig.centers(angles=(0.0, np.pi / 2, np.pi), random_state=seed)
+        noisy = points["frame"] == 5
+        rng = np.random.default_rng(seed)
+        points.loc[noisy, "d"] += 0.075 * rng.standard_normal(noisy.sum())
+        points.loc[noisy, "var_d"] = 0.015**2 + 0.075**2
+        cal = TurntableCalibrator().fit(points)
+        joint.append(perpendicular_error(cal.center_, rig.truth))
+        linear.append(perpendicular_error(cal.linear_["center"], rig.truth))
+    assert np.mean(joint) < 0.9 * np.mean(linear)
+
+
+def test_noise_free_recovery_and_filament_radius():
+    rig = CalibrationRig()
+    quiet = {"stage_std": 1e-9, "depth_std": 1e-9, "theta_std": 1e-12}
+    points = rig.centers(random_state=0, **quiet)
+    cal = TurntableCalibrator().fit(points)
+    v, n, c = errors(cal.v_, cal.n_, cal.center_, rig.truth)
+    assert v < 1e-5 and n < 1e-5 and c < 1e-6
+    # Treating surface points as axis points moves X_R by the radius toward
+    # the sensor, with no sign of it in the fit.
+    naive = TurntableCalibrator(filament_radius=0.0).fit(points)
+    shift = naive.center_ - rig.truth["center"]
+    assert np.linalg.norm(shift) == pytest.approx(0.25, abs=0.01)
+    toward_sensor = -np.array([rig.v[0], rig.v[1], 0.0]) / np.hypot(*rig.v[:2])
+    assert shift @ toward_sensor == pytest.approx(0.25, abs=0.01)
+
+
+def test_gauge_moves_center_along_axis():
+    points = make_calibration(mode="centers", random_state=3).points
+    low = TurntableCalibrator(center_z=0.0).fit(points)
+    high = TurntableCalibrator(center_z=20.0).fit(points)
+    step = high.center_ - low.center_
+    assert high.center_[2] == pytest.approx(20.0)
+    assert angle_deg(step / np.linalg.norm(step), low.n_) < 0.01
+
+
+def test_half_turn_ambiguity_detected_and_resolved():
+    data = make_calibration(mode="centers", random_state=1)
+    cal = TurntableCalibrator().fit(data.points)
+    assert cal.ambiguous_
+    assert abs(cal.alternative_["n"][2]) < 0.05  # the horizontal second solution
+    assert angle_deg(cal.n_, data.truth["n"]) < 0.5  # the prior picked the right one
+    # A second angle removes the ambiguity.
+    two = make_calibration(mode="centers", angles=(0, np.pi / 2, np.pi), random_state=1)
+    assert not TurntableCalibrator().fit(two.points).ambiguous_
+
+
+@pytest.mark.parametrize("theta", [np.pi / 2, np.pi / 6])
+def test_other_rotation_angles(theta):
+    results = []
+    for seed in range(10):
+        data = make_calibration(mode="centers", angles=(0, theta), random_state=seed)
+        cal = TurntableCalibrator().fit(data.points)
+        results.append(errors(cal.v_, cal.n_, cal.center_, data.truth))
+    _, n, c = np.median(results, axis=0)
+    # Error grows about as 1/sin(θ/2) (reference/physics.md §12).
+    assert n < 0.25 / np.sin(theta / 2) and c < 0.05 / np.sin(theta / 2)
+
+
+def test_beam_calibrator_manipulator_case():
+    angular, predicted = [], []
+    for seed in range(40):
+        data = make_calibration(mode="centers", random_state=seed)
+        beam = BeamCalibrator().fit(data.points)
+        angular.append(angle_deg(beam.v_, data.truth["v"]))
+        predicted.append(np.trace(beam.covariance_))
+    assert np.median(angular) <= 0.2
+    rms = np.sqrt(np.mean(np.radians(angular) ** 2))
+    assert np.sqrt(np.mean(predicted)) == pytest.approx(rms, rel=0.3)
+    assert np.linalg.norm(beam.tip_ - data.truth["tip"]) < 0.05
+
+
+def test_transform_to_object_frame():
+    data = make_calibration(mode="centers", random_state=2)
+    cal = TurntableCalibrator().fit(data.points)
+    xyz = cal.transform(data.points)
+    assert list(xyz.columns) == ["x", "y", "z"]
+    edges = xyz[data.points["kind"] == "edge"]
+    frames = data.points.loc[edges.index, "frame"]
+    # Both views of the vertical filament land on the same filament; the two
+    # surface lines seen θ = π apart are one diameter apart.
+    a, b = (edges[frames == f][["x", "y"]].mean().to_numpy() for f in (4, 5))
+    assert np.linalg.norm(a - b) == pytest.approx(0.5, abs=0.05)
+    # The axis is the z axis of the object frame, the gauge plane is z = 0.
+    assert np.hypot(*edges[["x", "y"]].mean()) == pytest.approx(np.hypot(3, 8), abs=0.3)
+    shifted = data.points.assign(d=np.nan)
+    assert cal.transform(shifted).isna().all().all()
+
+
+def test_waveforms_end_to_end():
+    data = make_calibration(random_state=0)
+    train = make_ranging(distances=np.arange(6.0, 18.01, 0.5), random_state=1)
+    ranging = make_ranging_pipeline(train.fs).fit(train.waveforms, train.distance)
+    raw = raw_points(data.shots, data.waveforms, ranging)
+    points = center_points(raw)
+    assert (points["kind"] == "tip").sum() == 4
+    assert (points["kind"] == "edge").sum() == 14
+    counts = points.groupby("kind")["n_points"].sum()
+    assert 50 <= counts["tip"] <= 120 and 50 <= counts["edge"] <= 120
+    cal = TurntableCalibrator().fit(points)
+    v, n, c = errors(cal.v_, cal.n_, cal.center_, data.truth)
+    assert v < 0.3 and n < 0.3 and c < 0.05
+
+
+def test_center_points_weighting_and_covariance():
+    raw = pd.DataFrame(
+        {
+            "frame": 0, "kind": "tip", "theta": 0.0,
+            "d": [10.0, 10.2, 10.1, 9.0],
+            "sx": [1.0, 2.0, 3.0, 50.0], "sy": 5.0, "sz": 0.0,
+            "amplitude": [1.0, 1.0, 2.0, 0.1],
+        }
+    )  # fmt: skip
+    points = center_points(raw, threshold=0.5, stage_std=0.02)
+    assert len(points) == 1
+    row = points.iloc[0]
+    assert row["n_points"] == 3  # the weak outlier is thresholded away
+    assert row["sx"] == pytest.approx((1 + 2 + 2 * 3) / 4)
+    assert row["d"] == pytest.approx((10.0 + 10.2 + 2 * 10.1) / 4)
+    n_eff = 1 / (0.25**2 + 0.25**2 + 0.5**2)
+    assert row["var_sx"] == pytest.approx(0.02**2 / n_eff)
+    literal = center_points(raw, stage_std=None).iloc[0]
+    assert literal["var_sx"] > row["var_sx"]  # the raster spread, per the paper
+
+
+def test_center_points_one_per_edge_row():
+    raw = pd.DataFrame(
+        {
+            "frame": 1, "kind": "edge", "theta": 0.0, "row": [0, 0, 1, 1, 1],
+            "d": [10.0, 10.0, 10.1, np.nan, 10.1], "sx": [0, 1, 0, 1, 2.0],
+            "sy": 0.0, "sz": [0, 0, 1, 1, 1.0], "amplitude": 1.0,
+        }
+    )  # fmt: skip
+    points = center_points(raw)
+    assert points["row"].tolist() == [0, 1]
+    assert points["sx"].tolist() == [0.5, 1.0]
+    with pytest.raises(ValueError, match="'row' column"):
+        center_points(raw.drop(columns="row"))
+
+
+def test_degenerate_input_is_named():
+    points = make_calibration(mode="centers", random_state=0).points
+    tips, edges = points[points.kind == "tip"], points[points.kind == "edge"]
+    cases = [
+        (pd.concat([tips, edges[edges.frame == 4]]), "two frames at different"),
+        (pd.concat([tips, edges.assign(theta=0.0)]), "zero rotation"),
+        (pd.concat([tips.iloc[:1], edges]), "at least two"),
+        (pd.concat([tips.assign(d=10.0), edges]), "same depth"),
+        (points.assign(d=points["d"].where(points.index != 5)), "non-finite"),
+        (pd.concat([tips, edges.groupby("frame").head(1)]), "two distinct"),
+        (points.drop(columns="kind"), "'kind' column"),
+        (points.drop(columns="sy"), "lacks column"),
+    ]
+    for table, message in cases:
+        with pytest.raises(ValueError, match=message):
+            TurntableCalibrator().fit(table)
+    with pytest.raises(ValueError, match="pandas DataFrame"):
+        BeamCalibrator().fit(points.to_numpy())
+
+
+ESTIMATORS = [BeamCalibrator(), TurntableCalibrator()]
+# The common checks that do not generate data. The others feed numeric
+# arrays, which cannot express this input: a table of named columns with a
+# categorical ``kind`` and a frame structure (two frames at distinct depths,
+# two at distinct turntable angles), so they are excluded.
+API_CHECKS = [
+    checks.check_no_attributes_set_in_init,
+    checks.check_get_params_invariance,
+    checks.check_set_params,
+    checks.check_estimator_repr,
+    checks.check_estimator_cloneable,
+]
+
+
+@pytest.mark.parametrize("estimator", ESTIMATORS, ids=lambda e: type(e).__name__)
+@pytest.mark.parametrize("check", API_CHECKS, ids=lambda c: c.__name__)
+def test_sklearn_api_checks(estimator, check):
+    check(type(estimator).__name__, estimator)
+
+
+@pytest.mark.parametrize("estimator", ESTIMATORS, ids=lambda e: type(e).__name__)
+def test_clone_and_pickle(estimator):
+    checks.check_parameters_default_constructible(type(estimator).__name__, estimator)
+    data = make_calibration(mode="centers", random_state=4)
+    fitted = clone(estimator).fit(data.points)
+    restored = pickle.loads(pickle.dumps(fitted))
+    np.testing.assert_array_equal(restored.v_, fitted.v_)
+    np.testing.assert_allclose(
+        restored.transform(data.points), fitted.transform(data.points)
+    )

@@ -1,0 +1,313 @@
+"""Tests of SFA, BOSS, the BOSS 1-NN classifier and the BOSS ensemble.
+
+The small examples are computed by hand in the comments; the UCR accuracy
+tests use the datasets shipped inside the sktime package (official splits,
+read locally, nothing downloaded).
+"""
+
+import pathlib
+import pickle
+
+import numpy as np
+import pytest
+import sktime
+from sklearn.base import clone
+from sklearn.model_selection import GridSearchCV, cross_val_score
+
+from pdm2learn.classification import (
+    BOSS,
+    SFA,
+    BOSSClassifier,
+    BOSSEnsemble,
+    boss_distance,
+)
+from pdm2learn.classification._boss import (
+    bag_of_words,
+    count_words,
+    numerosity_reduction,
+    training_distances,
+)
+from pdm2learn.classification._sfa import (
+    fourier_values,
+    learn_breakpoints,
+    symbolize,
+    word_strings,
+)
+from pdm2learn.datasets import load_ts
+
+UCR = pathlib.Path(sktime.__file__).parent / "datasets" / "data"
+R2 = 2 * np.sqrt(2)
+
+
+def _ucr(name):
+    X_train, y_train = load_ts(UCR / name / f"{name}_TRAIN.ts")
+    X_test, y_test = load_ts(UCR / name / f"{name}_TEST.ts")
+    return X_train, y_train, X_test, y_test
+
+
+def _two_tones(n_per_class=8, n=64, seed=0):
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / n
+    f = np.repeat([3.0, 9.0], n_per_class)
+    phase = rng.uniform(0, 2 * np.pi, f.size)
+    X = np.sin(2 * np.pi * f[:, None] * t + phase[:, None])
+    X += 0.2 * rng.normal(size=X.shape)
+    return X, np.repeat(["low", "high"], n_per_class)
+
+
+# ------------------------------------------------------------------ SFA
+
+
+def test_fourier_values_by_hand():
+    # x = 0, 1, 0, −1, … ; window 4: X₁ = (a0 − a2) + i(a3 − a1), std = 1/√2.
+    x = np.array([[0, 1, 0, -1, 0, 1, 0, -1]], dtype=float)
+    values = fourier_values(x, window=4, n_values=2, norm_mean=True)
+    expected = [[0, -R2], [R2, 0], [0, R2], [-R2, 0], [0, -R2]]
+    np.testing.assert_allclose(values[0], expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("norm_mean", [True, False])
+@pytest.mark.parametrize("window", [5, 8, 13])
+def test_fourier_values_match_fft_of_each_window(window, norm_mean):
+    rng = np.random.default_rng(window)
+    X = rng.normal(size=(3, 40)) + 5.0
+    n_values = window - norm_mean
+    values = fourier_values(X, window, n_values, norm_mean)
+    windows = np.lib.stride_tricks.sliding_window_view(X, window, axis=1)
+    spectra = np.fft.rfft(windows, axis=-1) / windows.std(axis=-1, keepdims=True)
+    parts = []
+    for k in range(int(norm_mean), window // 2 + 1):
+        parts.append(spectra[..., k].real)
+        if k != 0 and 2 * k != window:
+            parts.append(spectra[..., k].imag)
+    np.testing.assert_allclose(values, np.stack(parts, -1)[..., :n_values],
+                               atol=1e-9)  # fmt: skip
+
+
+def test_breakpoints_and_symbols_by_hand():
+    # Six values, one window each (window 1: all disjoint), 3 letters: ranks
+    # ⌊6/3⌋ = 2 and ⌊12/3⌋ = 4 of 0…5 are 2 and 4.
+    values = np.array([5, 1, 4, 2, 3, 0], dtype=float).reshape(1, 6, 1)
+    breakpoints = learn_breakpoints(values, window=1, alphabet_size=3)
+    np.testing.assert_array_equal(breakpoints, [[2.0, 4.0]])
+    probe = np.array([1.9, 2.0, 3.9, 4.0, 10.0]).reshape(1, 5, 1)
+    np.testing.assert_array_equal(symbolize(probe, breakpoints).ravel(),
+                                  [0, 1, 1, 2, 2])  # fmt: skip
+
+
+def test_sfa_words_by_hand():
+    # Training: cos(πj/2 + π/4) and its negative, window 4. Their disjoint
+    # windows (j = 0 and 4) have (Re X₁, Im X₁)/std = (2, 2) and (−2, −2), so
+    # with 2 letters both breakpoints are 2. The query cos(πj/2) has windows
+    # (2√2, 0), (0, 2√2), (−2√2, 0), (0, −2√2), (2√2, 0): words ba ab aa aa ba.
+    j = np.arange(8)
+    train = np.cos(np.pi * j / 2 + np.pi / 4)
+    sfa = SFA(window_size=4, word_length=2, alphabet_size=2)
+    sfa.fit(np.vstack([train, -train]))
+    np.testing.assert_allclose(sfa.breakpoints_, [[2.0], [2.0]])
+    words = sfa.transform(np.cos(np.pi * j / 2)[None])
+    np.testing.assert_array_equal(words, [[2, 1, 0, 0, 2]])
+    assert list(word_strings(words[0], 2, 2)) == ["ba", "ab", "aa", "aa", "ba"]
+
+
+def test_sfa_is_invariant_to_offset_and_scale_with_norm_mean():
+    # New series (training windows sit exactly on the breakpoints, where
+    # rounding may flip a symbol).
+    sfa = SFA(window_size=16, word_length=6).fit(_two_tones()[0])
+    X, _ = _two_tones(seed=1)
+    np.testing.assert_array_equal(sfa.transform(3.0 * X + 7.0), sfa.transform(X))
+
+
+def test_sfa_parameter_errors():
+    X = np.zeros((2, 10))
+    with pytest.raises(ValueError, match=r"word_length=8 needs 8 Fourier values, "
+                       r"but a 5-sample window has 4 \(norm_mean=True\)"):  # fmt: skip
+        SFA(window_size=5).fit(X)
+    with pytest.raises(ValueError, match="longer than the 10-sample series"):
+        SFA(window_size=11, word_length=2).fit(X)
+    with pytest.raises(ValueError, match=r"window_size must be an int \(samples\)"):
+        SFA(window_size=1.5).fit(X)
+    with pytest.raises(ValueError, match="alphabet_size must be an integer >= 2"):
+        SFA(window_size=5, word_length=2, alphabet_size=1).fit(X)
+
+
+# ------------------------------------------------------------------ BOSS
+
+
+def test_numerosity_reduction_counts_a_run_once():
+    # Runs: 3 3 3 | 1 | 3 3 → kept 3, 1, 3; a run of k counts once (not ⌈k/2⌉).
+    words = np.array([[3, 3, 3, 1, 3, 3]])
+    keep = [[True, False, False, True, True, False]]
+    np.testing.assert_array_equal(numerosity_reduction(words), keep)
+    vocabulary, bags = bag_of_words(words, reduce=True)
+    np.testing.assert_array_equal(vocabulary, [1, 3])
+    np.testing.assert_array_equal(bags.toarray(), [[1, 2]])
+    _, raw = bag_of_words(words, reduce=False)
+    np.testing.assert_array_equal(raw.toarray(), [[1, 5]])
+
+
+def test_word_zero_is_counted():
+    vocabulary, bags = bag_of_words(np.array([[0, 0, 1, 0]]), reduce=True)
+    np.testing.assert_array_equal(vocabulary, [0, 1])
+    np.testing.assert_array_equal(bags.toarray(), [[2, 1]])
+
+
+def test_boss_distance_by_hand_and_asymmetric():
+    A = np.array([[2, 0, 1]])
+    B = np.array([[1, 5, 1], [2, 0, 1], [0, 0, 0]])
+    # (2−1)² + (1−1)² = 1 (word 1 absent from the query); 0; 2² + 1² = 5.
+    np.testing.assert_array_equal(boss_distance(A, B), [[1, 0, 5]])
+    # The other way round the 5 counts: (1−2)² + 5² + 0 = 26.
+    np.testing.assert_array_equal(boss_distance(B[:1], A), [[26]])
+    with pytest.raises(ValueError, match="same vocabulary"):
+        boss_distance(A, B[:, :2])
+
+
+def test_fast_training_distances_equal_boss_distance():
+    rng = np.random.default_rng(1)
+    words = rng.integers(0, 30, size=(7, 40))
+    _, bags = bag_of_words(words, True)
+    _, rows, columns, counts = count_words(words, True)
+    np.testing.assert_allclose(training_distances(rows, columns, counts, 7),
+                               boss_distance(bags, bags))  # fmt: skip
+
+
+def test_boss_histograms_by_hand():
+    # The query of test_sfa_words_by_hand: words ba ab aa aa ba → aa 1, ab 1,
+    # ba 2 after numerosity reduction (aa 2 without).
+    j = np.arange(8)
+    train = np.cos(np.pi * j / 2 + np.pi / 4)
+    query = np.cos(np.pi * j / 2)[None]
+    fit_on = np.vstack([train, -train, query])  # the query's words are known
+    for reduce, expected in ((True, [1, 1, 2]), (False, [2, 1, 2])):
+        boss = BOSS(window_size=4, word_length=2, alphabet_size=2,
+                    numerosity_reduction=reduce, sparse=False)  # fmt: skip
+        boss.fit(fit_on[:2])
+        boss.vocabulary_ = np.array([0, 1, 2])  # aa, ab, ba
+        np.testing.assert_array_equal(boss.transform(query), [expected])
+        assert list(boss.get_feature_names_out()) == ["aa", "ab", "ba"]
+
+
+def test_boss_sparse_and_dense_agree_and_unseen_words_are_dropped():
+    X, _ = _two_tones()
+    sparse_bags = BOSS(window_size=12, word_length=4).fit(X[:8]).transform(X)
+    dense = BOSS(window_size=12, word_length=4, sparse=False).fit(X[:8])
+    np.testing.assert_array_equal(sparse_bags.toarray(), dense.transform(X))
+    assert sparse_bags.shape[1] == dense.vocabulary_.size
+
+
+# ------------------------------------------------------------ classifier
+
+
+def test_classifier_2d_3d_float32_and_layout_agree():
+    X, y = _two_tones()
+    clf = BOSSClassifier(window_size=16, word_length=6, random_state=0).fit(X, y)
+    reference = clf.predict(X)
+    assert (reference == y).all()
+    np.testing.assert_array_equal(clf.predict(X[:, None, :]), reference)
+    np.testing.assert_array_equal(clf.predict(X.astype(np.float32)), reference)
+    np.testing.assert_array_equal(clf.predict(np.asfortranarray(X)), reference)
+    proba = clf.predict_proba(X)
+    np.testing.assert_array_equal(proba.sum(axis=1), 1.0)
+    assert set(np.unique(proba)) == {0.0, 1.0}
+
+
+def test_classifier_ties_are_broken_by_random_state_reproducibly():
+    # Two identical training series with different labels: a pure tie.
+    x = np.sin(np.linspace(0, 9, 40))
+    X, y = np.vstack([x, x]), np.array([0, 1])
+    picks = {
+        seed: BOSSClassifier(window_size=8, word_length=3, random_state=seed)
+        .fit(X, y)
+        .predict(x[None])[0]
+        for seed in range(12)
+    }
+    assert set(picks.values()) == {0, 1}
+    again = BOSSClassifier(window_size=8, word_length=3, random_state=5).fit(X, y)
+    assert again.predict(x[None])[0] == picks[5]
+
+
+def test_leave_one_out_score():
+    X, y = _two_tones()
+    clf = BOSSClassifier(window_size=16, word_length=6, random_state=0).fit(X, y)
+    assert clf.leave_one_out_score(X) == 1.0
+    with pytest.raises(ValueError, match="pass the training series"):
+        clf.leave_one_out_score(X[:3])
+
+
+# -------------------------------------------------------------- ensemble
+
+
+@pytest.fixture(scope="module")
+def gunpoint():
+    return _ucr("GunPoint")
+
+
+@pytest.mark.parametrize(
+    ("name", "minimum"),
+    # Published BOSS (bake-off resample means) minus 1.5 points: GunPoint
+    # 0.994, ItalyPowerDemand ≈ 0.91. ArrowHead: the bake-off mean over
+    # resamples is 0.875 (this implementation: 0.871 over 11 resamples), but
+    # on the official split every implementation scores lower (aeon 1.6:
+    # 0.834, this one 0.817); the bound is the official-split score.
+    [("GunPoint", 0.979), ("ItalyPowerDemand", 0.895), ("ArrowHead", 0.81)],
+)
+def test_ucr_accuracy(name, minimum):
+    X_train, y_train, X_test, y_test = _ucr(name)
+    clf = BOSSEnsemble(random_state=0).fit(X_train, y_train)
+    accuracy = np.mean(clf.predict(X_test) == y_test)
+    assert accuracy >= minimum, accuracy
+
+
+def test_ensemble_members_follow_the_paper(gunpoint):
+    X_train, y_train, _, _ = gunpoint
+    clf = BOSSEnsemble(random_state=0).fit(X_train, y_train)
+    accuracies = clf.member_accuracies_
+    assert clf.n_estimators_ == len(clf.estimators_) == accuracies.size > 1
+    assert accuracies.min() >= 0.92 * accuracies.max()
+    for member, accuracy in zip(clf.estimators_, accuracies, strict=True):
+        assert member.alphabet_size == 4
+        assert member.word_length in (8, 10, 12, 14, 16)
+        assert member.window_size in clf.windows_
+        assert member.leave_one_out_score(X_train) == accuracy
+    assert {m.norm_mean for m in clf.estimators_} <= {True, False}
+    assert clf.windows_[0] == 10 and clf.windows_[-1] <= 150
+
+
+def test_ensemble_proba_float32_3d_and_n_jobs_agree(gunpoint):
+    X_train, y_train, X_test, _ = gunpoint
+    X_test = X_test[:30]
+    clf = BOSSEnsemble(random_state=0, max_window=40).fit(X_train, y_train)
+    proba = clf.predict_proba(X_test)
+    np.testing.assert_allclose(proba.sum(axis=1), 1.0)
+    np.testing.assert_array_equal(clf.predict(X_test),
+                                  clf.classes_[proba.argmax(axis=1)])  # fmt: skip
+    other = BOSSEnsemble(random_state=0, max_window=40, n_jobs=2)
+    other.fit(X_train[:, None, :].astype(np.float32), y_train)
+    np.testing.assert_array_equal(other.member_accuracies_, clf.member_accuracies_)
+    np.testing.assert_array_equal(other.predict_proba(X_test), proba)
+
+
+def test_ensemble_clone_pickle_gridsearch_cross_val(gunpoint):
+    X_train, y_train, X_test, _ = gunpoint
+    clf = BOSSEnsemble(random_state=0, max_window=30)
+    restored = pickle.loads(pickle.dumps(clone(clf).fit(X_train, y_train)))
+    expected = clf.fit(X_train, y_train).predict(X_test)
+    np.testing.assert_array_equal(restored.predict(X_test), expected)
+    scores = cross_val_score(clf, X_train, y_train, cv=3)
+    assert scores.shape == (3,) and scores.min() > 0.7
+    search = GridSearchCV(
+        BOSSClassifier(random_state=0), {"window_size": [20, 40]}, cv=3
+    ).fit(X_train, y_train)
+    assert search.best_params_["window_size"] in (20, 40)
+
+
+def test_ensemble_parameter_errors():
+    X, y = _two_tones(n=12)
+    with pytest.raises(ValueError, match="min_window=20 must be between 2 and the "
+                       "longest window, 12 samples"):  # fmt: skip
+        BOSSEnsemble(min_window=20).fit(X, y)
+    with pytest.raises(ValueError, match=r"threshold must be in \(0, 1\]"):
+        BOSSEnsemble(threshold=1.5).fit(X, y)
+    with pytest.raises(ValueError, match="window_step must be an int >= 1"):
+        BOSSEnsemble(window_step=0).fit(X, y)

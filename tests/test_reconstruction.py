@@ -1,0 +1,93 @@
+"""Reconstruction: the whole chain on the validation block, metric and exports."""
+
+import pickle
+import warnings
+
+import numpy as np
+import pandas as pd
+import pytest
+from sklearn.base import clone
+
+from pdm2learn.calibration import TurntableCalibrator, center_points, raw_points
+from pdm2learn.datasets import make_calibration, make_object_scan, make_ranging
+from pdm2learn.pipeline import make_ranging_pipeline
+from pdm2learn.reconstruction import Reconstructor, contour_error
+
+
+@pytest.fixture(scope="module")
+def chain():
+    train = make_ranging(distances=np.arange(6.0, 18.01, 0.5), random_state=1)
+    ranging = make_ranging_pipeline(train.fs).fit(train.waveforms, train.distance)
+    rig_scan = make_calibration(random_state=0)
+    points = center_points(raw_points(rig_scan.shots, rig_scan.waveforms, ranging))
+    return ranging, TurntableCalibrator().fit(points)
+
+
+def reconstruct(chain, name):
+    ranging, calibrator = chain
+    scan = make_object_scan(name, random_state=2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        d = ranging.transform(scan.waveforms)
+    shots = scan.shots.assign(d_oa=d[:, 0], d_us=d[:, 1])
+    reconstructor = Reconstructor(calibrator).fit(shots)
+    return scan, shots, reconstructor, reconstructor.transform(shots)
+
+
+def test_aluminium_block_within_half_the_papers_error(chain):
+    scan, _, _, points = reconstruct(chain, "aluminium_block")
+    for modality, (mean, std) in {"oa": (0.03, 0.03), "us": (0.075, 0.055)}.items():
+        xy = points.loc[points.modality == modality, ["x", "y"]].to_numpy()
+        assert len(xy) >= 30
+        error = contour_error(xy, scan.contour)
+        assert error.mean() <= mean and error.std() <= std
+
+
+@pytest.mark.parametrize(
+    ("name", "responds"),
+    [("glass_bottle", {"us"}), ("black_foam", {"oa"})],
+)
+def test_modalities_follow_the_material(chain, name, responds):
+    _, shots, _, points = reconstruct(chain, name)
+    assert set(points["modality"]) == responds
+    # A shot without an echo is dropped, not guessed.
+    for m in {"oa", "us"} - responds:
+        assert shots[f"d_{m}"].isna().all()
+
+
+def test_contour_error_metric():
+    square = np.array([[0, 0], [10, 0], [10, 10], [0, 10.0]])
+    points = np.array([[5, 0.1], [10.2, 5], [5, 9.7]])
+    np.testing.assert_allclose(
+        contour_error(points, square, register=False), [0.1, 0.2, 0.3]
+    )
+    # Registration finds the pose a caliper cannot give.
+    angle = 0.3
+    rot = np.array([[np.cos(angle), np.sin(angle)], [-np.sin(angle), np.cos(angle)]])
+    edge = np.linspace(0, 10, 20)
+    outline = np.vstack(
+        [np.column_stack([edge, 0 * edge]), np.column_stack([10 + 0 * edge, edge]),
+         np.column_stack([edge, 10 + 0 * edge]), np.column_stack([0 * edge, edge])]
+    )  # fmt: skip
+    moved = outline @ rot + [3.0, -2.0]
+    assert contour_error(moved, square - 5.0).max() < 1e-6
+    with pytest.raises(ValueError, match="finite"):
+        contour_error(np.array([[np.nan, 0.0]]), square)
+
+
+def test_contours_exports_and_api(chain, tmp_path):
+    _, shots, reconstructor, points = reconstruct(chain, "aluminium_block")
+    contours = reconstructor.contours(points)
+    assert set(contours) == {("oa", 0), ("us", 0)}
+    angle = np.arctan2(contours["oa", 0][:, 1], contours["oa", 0][:, 0])
+    assert np.all(np.diff(angle) >= 0)
+    ply = reconstructor.export(points, tmp_path / "block.ply").read_text()
+    assert f"element vertex {len(points)}" in ply
+    assert len(ply.strip().splitlines()) == len(points) + 9
+    csv = pd.read_csv(reconstructor.export(points, tmp_path / "block.csv"))
+    np.testing.assert_allclose(csv[["x", "y", "z"]], points[["x", "y", "z"]])
+    restored = pickle.loads(pickle.dumps(reconstructor))
+    pd.testing.assert_frame_equal(restored.transform(shots), points)
+    assert clone(reconstructor).get_params()["modalities"] == ("oa", "us")
+    with pytest.raises(ValueError, match="fitted calibrator"):
+        Reconstructor().fit(shots)

@@ -1,0 +1,50 @@
+"""Scan files: save/load round trip, lazy waveforms, validation."""
+
+import h5py
+import numpy as np
+import pytest
+
+from pdm2learn.datasets import load_scan, make_ranging, save_scan
+from pdm2learn.datasets._scan import ScanWaveforms, ScanWriter
+
+
+def test_round_trip_of_a_generated_dataset(tmp_path):
+    data = make_ranging(distances=[8.0, 10.0], n_repeats=2, random_state=0)
+    path = save_scan(tmp_path / "r.h5", data, comment="bench")
+    scan = load_scan(path)
+    assert isinstance(scan.waveforms, ScanWaveforms)
+    assert isinstance(scan.waveforms.raw, h5py.Dataset)  # nothing read yet
+    np.testing.assert_array_equal(scan.waveforms[1:3], data.waveforms[1:3])
+    np.testing.assert_array_equal(np.asarray(scan.waveforms), data.waveforms)
+    np.testing.assert_array_equal(scan.distance, data.distance)
+    assert scan.fs == 10e6 and scan.target == "aluminium_block"
+    assert scan.comment == "bench" and scan.format_version == 1
+    blocks = list(scan.waveforms.iter_chunks(3))
+    assert [len(b) for b in blocks] == [3, 1]
+    scan.file.close()
+
+
+def test_writer_appends_and_reopens(tmp_path):
+    path = tmp_path / "w.h5"
+    fields = {"waveforms": ("i2", (4,)), "angle": ("f8", ())}
+    with ScanWriter(path, fields, {"fs": 1e6, "waveform_scale": 0.5}) as w:
+        w.append({"waveforms": [1, 2, 3, 4], "angle": 0.1}, lost_frames=[7])
+    with ScanWriter.open(path) as w:
+        w.append({"waveforms": [5, 6, 7, 8], "angle": 0.2})
+        assert len(w) == 2
+    scan = load_scan(path)
+    np.testing.assert_array_equal(scan.waveforms[:, 0], [0.5, 2.5])
+    np.testing.assert_array_equal(scan.lost_frames, [7])
+    np.testing.assert_array_equal(scan.angle, [0.1, 0.2])
+    scan.file.close()
+
+
+def test_errors(tmp_path):
+    with pytest.raises(ValueError, match="data needs 'waveforms'"):
+        save_scan(tmp_path / "x.h5", {"angle": [1.0]})
+    with pytest.raises(ValueError, match="waveforms must have shape"):
+        save_scan(tmp_path / "x.h5", {"waveforms": np.zeros(3)})
+    with h5py.File(tmp_path / "other.h5", "w", libver="latest") as f:
+        f["waveforms"] = np.zeros((1, 2))
+    with pytest.raises(ValueError, match="is not a pdm2learn scan file"):
+        load_scan(tmp_path / "other.h5")
