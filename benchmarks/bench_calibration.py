@@ -1,7 +1,8 @@
 """Calibration benchmark: accuracy vs noise / frames / angles, Table I, timing.
 
-Run: ``.venv/bin/python benchmarks/bench_calibration.py``. Monte-Carlo over
-seeds on centre-point tables drawn by the virtual rig (the paper's design by
+Run: ``.venv/bin/python benchmarks/bench_calibration.py``. The Table I analogue
+from a simulated rig run (waveforms up), then Monte-Carlo medians over seeds of
+:func:`pdm2learn.experiments.calibration_experiment` (the paper's design by
 default), then the joint fit timed on 10,000 centre points.
 """
 
@@ -10,53 +11,48 @@ import time
 import numpy as np
 
 from pdm2learn.calibration import TurntableCalibrator
+from pdm2learn.experiments import (
+    calibration_experiment,
+    calibration_table,
+    format_calibration_table,
+)
 from pdm2learn.simulation import CalibrationRig
 
-
-def _errors(cal, truth):
-    def angle(a, b):
-        return np.degrees(np.arccos(np.clip(abs(a @ b), 0, 1)))
-
-    e = cal.center_ - truth["center"]
-    perp = np.linalg.norm(e - (e @ truth["n"]) * truth["n"])
-    return angle(cal.v_, truth["v"]), angle(cal.n_, truth["n"]), perp
+ERRORS = ["v_error", "n_error", "center_error"]
 
 
-def monte_carlo(rig, seeds=100, **layout):
-    out = []
-    for seed in range(seeds):
-        points = rig.centers(random_state=seed, **layout)
-        out.append(_errors(TurntableCalibrator().fit(points), rig.truth))
-    return np.median(out, axis=0)
+def medians(**design):
+    results = calibration_experiment(seeds=100, **design)
+    return results.loc[results["fit"] == "joint", ERRORS].median().to_numpy()
 
 
 def main():
     rig = CalibrationRig()
-    cal = TurntableCalibrator().fit(rig.centers(random_state=0))
-    sd = np.sqrt(np.diag(cal.covariance_))
-    print("Table I analogue (one run, ± 1σ from the joint fit's covariance)")
-    for name, value, err in (
-        ("v", cal.v_, sd[0:3]), ("n", cal.n_, sd[3:6]),
-        ("X_R (mm)", cal.center_, sd[6:9]),
-    ):  # fmt: skip
-        cells = "; ".join(f"{x:9.4f}±{s:.4f}" for x, s in zip(value, err, strict=True))
-        print(f"  {name:9s} [{cells}]")
-    print("  truth v", np.round(rig.truth["v"], 4), " n", np.round(rig.truth["n"], 4))
+    print(format_calibration_table(calibration_table(random_state=0), rig.truth))
+    results = calibration_experiment(seeds=100)
+    summary = results.groupby("fit")[ERRORS].median()
+    print("\npaper design, 100 seeds: median errors v (deg), n (deg), X_R ⊥ n (mm)")
+    print(summary[ERRORS].to_string(float_format=lambda x: f"{x:.4f}"))
+    joint = results[results["fit"] == "joint"]
+    rms = np.sqrt((joint[ERRORS] ** 2).mean()).to_numpy()
+    reported = np.sqrt((joint[["v_std", "n_std", "center_std"]] ** 2).mean())
+    print("  joint RMS error    ", np.round(rms, 4))
+    print("  joint reported std ", np.round(reported.to_numpy(), 4))
     print("\nmedian errors: v (deg), n (deg), X_R ⊥ n (mm)")
     for scale in (0.5, 1.0, 2.0, 4.0):
-        med = monte_carlo(
-            rig, stage_std=0.01 * scale, depth_std=0.015 * scale,
+        med = medians(
+            stage_std=0.01 * scale, depth_std=0.015 * scale,
             theta_std=np.deg2rad(0.05) * scale,
         )  # fmt: skip
         print(f"  noise × {scale:3.1f}: {med[0]:.3f} {med[1]:.3f} {med[2]:.4f}")
     for rows in (3, 7, 14, 28):
-        med = monte_carlo(rig, edge_rows=rows)
+        med = medians(edge_rows=rows)
         print(f"  {rows:2d} rows/edge frame: {med[0]:.3f} {med[1]:.3f} {med[2]:.4f}")
     for depths in ((7.0, 13.0), (7.0, 7.5, 12.5, 13.0), tuple(np.linspace(7, 13, 8))):
-        med = monte_carlo(rig, tip_depths=depths)
+        med = medians(tip_depths=depths)
         print(f"  {len(depths)} tip frames: {med[0]:.3f} {med[1]:.3f} {med[2]:.4f}")
     for angles in ((0, np.pi / 6), (0, np.pi / 2), (0, np.pi), (0, np.pi / 2, np.pi)):
-        med = monte_carlo(rig, angles=angles)
+        med = medians(angles=angles)
         label = ", ".join(f"{np.degrees(a):.0f}°" for a in angles)
         print(f"  angles {label:14s}: {med[0]:.3f} {med[1]:.3f} {med[2]:.4f}")
     big = rig.centers(

@@ -171,3 +171,109 @@ def test_extruder_turntable_guards_and_split():
         assert e_moves[-2:] == ["G1 E500.0000 F3600", "G1 E720.0000 F3600"]
         assert rig.angle == pytest.approx(2 * 3.141592653589793)
         assert table.angle_from(m.position()) == pytest.approx(2 * 3.141592653589793)
+
+
+class _Script:
+    """Deterministic line faults on the emulated board (review regressions).
+
+    ``corrupt`` names commands whose first arrival is garbled on the wire;
+    ``tx`` maps a prefix of a firmware line to what becomes of its next
+    occurrences (``None`` drops it, a string replaces it), in order.
+    """
+
+    def __init__(self, rig, corrupt=(), tx=None):
+        self.corrupt = list(corrupt)
+        self.tx = {k: list(v) for k, v in (tx or {}).items()}
+        board = rig._motion
+        process, emit = board.process, board.emit
+
+        def garbled_process(line):
+            for command in self.corrupt:
+                if command in line:
+                    self.corrupt.remove(command)
+                    line = line.replace(command, command[:-1] + "7", 1)
+                    break
+            process(line)
+
+        def faulty_emit(line):
+            for prefix, fates in self.tx.items():
+                if line.startswith(prefix) and fates:
+                    fate = fates.pop(0)
+                    if fate is None:
+                        return
+                    line = fate
+                    break
+            emit(line)
+
+        board.process, board.emit = garbled_process, faulty_emit
+
+
+def _executed(rig):
+    return [e["text"] for e in rig.events("motion_exec")]
+
+
+def test_garbled_line_error_still_means_resend():
+    with RigEmulator("stock") as rig, _motion(rig) as m:
+        garbled = "Error:\ufffdhecksum mismatch, Last Line: 4"
+        _Script(rig, corrupt=["G1 X1.000"], tx={"Error:checksum": [garbled]})
+        m.move_to(x=1)
+        assert _executed(rig)[-1] == "G1 X1.000"
+
+
+@pytest.mark.parametrize("flavour", ["stock", "marlin2"])
+def test_lost_resend_before_ok_does_not_ack_the_rejected_line(flavour):
+    with RigEmulator(flavour) as rig, _motion(rig) as m:
+        _Script(rig, corrupt=["G1 X1.000"], tx={"Resend:": [None]})
+        m.move_to(x=1)  # the ok after the lost Resend: must not acknowledge it
+        assert _executed(rig)[-1] == "G1 X1.000"
+
+
+def test_duplicate_answered_during_a_resend_advances():
+    with RigEmulator("stock") as rig, _motion(rig) as m:
+        # G1 X1 is garbled and its Error and Resend are lost, so its ok seems
+        # to acknowledge it; G1 X2 then makes the firmware ask for it again, and
+        # the ok of that resend is lost too.
+        fates = {"Error:": [None], "Resend:": [None], "ok": ["ok", "ok", None]}
+        _Script(rig, corrupt=["G1 X1.000"], tx=fates)
+        m.move_to(x=1)
+        m.move_to(x=2)
+        assert _executed(rig)[-2:] == ["G1 X1.000", "G1 X2.000"]
+        assert m.position().x == 2.0
+
+
+def test_reset_with_lost_start_is_reported_not_replayed():
+    with RigEmulator("stock") as rig, _motion(rig) as m:
+        m.move_to(x=1)
+        n_exec = len(_executed(rig))
+        _Script(rig, tx={"start": [None]})
+        rig.reset()
+        time.sleep(0.2)  # the banner, without its start, arrives
+        with pytest.raises(BoardReset, match="asked for line 1"):
+            m.move_to(x=2)
+        assert _executed(rig)[n_exec:] == []  # nothing of the session replayed
+
+
+def test_garbled_numbers_are_not_taken_for_other_numbers():
+    assert parse_reply("Resend: 4\ufffd").kind == "other"
+    assert parse_reply("Error:Line Number is not Last Line Number+1, Last Line: 4\ufffd")
+    assert parse_reply("Error:checksum mismatch, Last Line: 4\ufffd").last_line is None
+    assert parse_reply("X:5\ufffd.00 Y:1.00 Z:2.00 E:0.00 Count X:4080").kind == "other"
+    assert parse_reply("X:51.00 Y:1.00 Z:2.00 E:0.00 Count X:4\ufffd80").position
+
+
+@pytest.mark.parametrize("resend_ok", ["always", "never"])
+def test_request_for_an_older_line_then_the_next_one_goes_on(resend_ok):
+    with RigEmulator("marlin2", resend_ok=resend_ok) as rig, _motion(rig) as m:
+        m.move_to(x=1)  # line 4
+        # line 5 is garbled; the firmware's request for it arrives as one for
+        # line 4, whose duplicate it rejects by asking for line 5.
+        _Script(rig, corrupt=["G1 X2.000"], tx={"Resend:": ["Resend: 4"]})
+        m.move_to(x=2)
+        assert _executed(rig)[-2:] == ["G1 X1.000", "G1 X2.000"]
+
+
+def test_line_error_without_resend_or_ok_is_acted_on():
+    with RigEmulator("marlin2", resend_ok="never") as rig, _motion(rig) as m:
+        _Script(rig, corrupt=["G1 X1.000"], tx={"Resend:": [None]})
+        m.move_to(x=1)  # no Resend:, no ok: the error's Last Line says what to do
+        assert _executed(rig)[-1] == "G1 X1.000" and m.resends == 1

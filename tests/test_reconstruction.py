@@ -11,7 +11,7 @@ from sklearn.base import clone
 from pdm2learn.calibration import TurntableCalibrator, center_points, raw_points
 from pdm2learn.datasets import make_calibration, make_object_scan, make_ranging
 from pdm2learn.pipeline import make_ranging_pipeline
-from pdm2learn.reconstruction import Reconstructor, contour_error
+from pdm2learn.reconstruction import Reconstructor, contour_error, register_contour
 
 
 @pytest.fixture(scope="module")
@@ -91,3 +91,39 @@ def test_contours_exports_and_api(chain, tmp_path):
     assert clone(reconstructor).get_params()["modalities"] == ("oa", "us")
     with pytest.raises(ValueError, match="fitted calibrator"):
         Reconstructor().fit(shots)
+
+
+def test_bottle_bias_is_the_axis_extrapolated_to_the_scan_height(chain):
+    # Regression (issue #4): the bottles (scanned 100 mm up) showed a steady
+    # ≈0.10 mm error, the block (20 mm up) 0.017 mm. The rig's edge rows sit
+    # 2–8 mm up, so the axis is extrapolated by the scan height times the
+    # error of n. Calibrating with the edge rows at the scan height removes it;
+    # the ranging and the scanner geometry are not the cause.
+    ranging, low = chain
+    rig_scan = make_calibration(edge_height=100.0, random_state=0)
+    points = center_points(raw_points(rig_scan.shots, rig_scan.waveforms, ranging))
+    high = TurntableCalibrator().fit(points)
+    result = {}
+    for label, calibrator in (("low", low), ("high", high)):
+        scan, shots, _, xyz = reconstruct((ranging, calibrator), "steel_bottle")
+        for m in ("oa", "us"):
+            xy = xyz.loc[xyz.modality == m, ["x", "y"]].to_numpy()
+            assert len(xy) == len(shots)  # steel answers in both, at every angle
+            result[label, m] = contour_error(xy, scan.contour)
+    for m in ("oa", "us"):
+        # A steady radial bias: the error's spread stays at the noise level.
+        assert result["low", m].mean() > 0.06 and result["low", m].std() < 0.02
+        assert result["high", m].mean() < 0.025
+        assert result["low", m].mean() > 4 * result["high", m].mean()
+
+
+def test_registration_cannot_absorb_a_radius_error():
+    # A circle's pose is free in rotation; a wrong radius still shows in full.
+    phi = np.linspace(0, 2 * np.pi, 720, endpoint=False)
+    circle = 35.0 * np.column_stack([np.cos(phi), np.sin(phi)])
+    seen = phi[::6] + 0.01
+    ring = np.column_stack([np.cos(seen), np.sin(seen)])
+    placed = register_contour(35.0 * ring + [4.0, -3.0], circle)
+    np.testing.assert_allclose(placed.mean(axis=0), [4.0, -3.0], atol=1e-6)
+    assert contour_error(35.0 * ring + [4.0, -3.0], circle).max() < 1e-3
+    np.testing.assert_allclose(contour_error(35.1 * ring, circle), 0.1, atol=1e-3)

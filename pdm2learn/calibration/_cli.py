@@ -1,56 +1,40 @@
 """``pdm2 calibrate`` and ``pdm2 reconstruct`` on the virtual rig and scanner."""
 
-import numpy as np
-
 __all__ = ["add_calibrate_parser", "add_reconstruct_parser"]
 
 
-def _ranging(fs, seed):
-    from pdm2learn.datasets import make_ranging
-    from pdm2learn.pipeline import make_ranging_pipeline
-
-    train = make_ranging(distances=np.arange(6.0, 18.01, 0.5), fs=fs, random_state=seed)
-    return make_ranging_pipeline(fs).fit(train.waveforms, train.distance)
-
-
 def _calibrate_run(fs, seed):
-    from pdm2learn.calibration import TurntableCalibrator, center_points, raw_points
-    from pdm2learn.datasets import make_calibration
+    from pdm2learn.experiments._calibration import calibrate_rig, fit_ranging
 
-    ranging = _ranging(fs, seed)
-    data = make_calibration(fs=fs, random_state=seed + 1)
-    points = center_points(raw_points(data.shots, data.waveforms, ranging))
-    return ranging, TurntableCalibrator().fit(points), data
+    ranging = fit_ranging(fs, random_state=seed)
+    return ranging, calibrate_rig(ranging, fs=fs, random_state=seed + 1)
 
 
 def _calibrate(args):
-    _, cal, data = _calibrate_run(args.fs, args.seed)
-    print("Calibration of the virtual rig (estimate / hidden truth)")
-    for name, est, true in (
-        ("v", cal.v_, data.truth["v"]),
-        ("n", cal.n_, data.truth["n"]),
-        ("X_R (mm)", cal.center_, data.truth["center"]),
-    ):
-        print(f"  {name:9s} {np.round(est, 4)}  {np.round(true, 4)}")
+    from pdm2learn.experiments import calibration_table, format_calibration_table
+
+    _, run = _calibrate_run(args.fs, args.seed)
+    print("Calibration of the virtual rig (estimate ± 1σ / hidden truth)")
+    table = calibration_table(run.calibrator)
+    print(format_calibration_table(table, truth=run.truth))
     return 0
 
 
 def _reconstruct(args):
-    from pdm2learn.datasets import make_object_scan
-    from pdm2learn.reconstruction import Reconstructor, contour_error
+    from pdm2learn.experiments import reconstruct_object
+    from pdm2learn.reconstruction import Reconstructor
 
-    ranging, cal, _ = _calibrate_run(args.fs, args.seed)
-    scan = make_object_scan(args.object, fs=args.fs, random_state=args.seed + 2)
-    d = ranging.transform(scan.waveforms)
-    shots = scan.shots.assign(d_oa=d[:, 0], d_us=d[:, 1])
-    reconstructor = Reconstructor(cal).fit(shots)
-    points = reconstructor.transform(shots)
-    for m, group in points.groupby("modality"):
-        error = contour_error(group[["x", "y"]].to_numpy(), scan.contour)
-        print(f"  {m.upper()}: {len(group)} points, error "
-              f"{error.mean():.3f} ± {error.std():.3f} mm")  # fmt: skip
+    ranging, run = _calibrate_run(args.fs, args.seed)
+    result = reconstruct_object(
+        args.object, ranging, run.calibrator, fs=args.fs, random_state=args.seed + 2
+    )
+    for m, row in result.errors.iterrows():
+        print(f"  {m.upper()}: {int(row['n_points'])} points, error "
+              f"{row['mean']:.3f} ± {row['std']:.3f} mm")  # fmt: skip
+    print(f"  calibrated axis at the scan height: ± {result.axis_std:.3f} mm (1σ)")
     if args.output:
-        print(f"points: {reconstructor.export(points, args.output)}")
+        path = Reconstructor(run.calibrator).export(result.points, args.output)
+        print(f"points: {path}")
     return 0
 
 

@@ -87,15 +87,20 @@ _DENSE_ENTRIES = 1 << 18
 
 
 def _terms(query, reference):
-    """``Σ_{a>0} b² − 2 a·b`` between the rows of two csr histogram blocks."""
+    """``Σ_{a>0} b² − 2 a·b`` between the rows of two csr histogram blocks.
+
+    Returns the terms and ``a·b`` (zero exactly when the two share no word).
+    """
     if max(query.shape[0], reference.shape[0]) * query.shape[1] <= _DENSE_ENTRIES:
         query, reference = query.toarray(), reference.toarray()
         present = (query > 0).astype(np.float64)
-        return present @ (reference * reference).T - 2.0 * (query @ reference.T)
+        cross = query @ reference.T
+        return present @ (reference * reference).T - 2.0 * cross, cross
     present = query.copy()
     present.data = np.ones_like(present.data)
     squared = reference.multiply(reference).tocsr()
-    return (present @ squared.T).toarray() - 2.0 * (query @ reference.T).toarray()
+    cross = (query @ reference.T).toarray()
+    return (present @ squared.T).toarray() - 2.0 * cross, cross
 
 
 def training_distances(rows, columns, counts, n_series):
@@ -105,6 +110,12 @@ def training_distances(rows, columns, counts, n_series):
     that only one series has adds the same amount to all of that series'
     distances, so only the words shared by two or more series form the block
     that is multiplied.
+
+    Returns
+    -------
+    distances : ndarray of shape (n_series, n_series)
+    shared : ndarray of bool, same shape
+        Whether the two series have a word in common.
     """
     own = np.bincount(rows, weights=counts**2, minlength=n_series)
     shared = np.bincount(columns)[columns] >= 2
@@ -113,21 +124,24 @@ def training_distances(rows, columns, counts, n_series):
         (counts[shared], (rows[shared], block_columns)),
         shape=(n_series, block_columns.max(initial=-1) + 1),
     )
-    return own[:, None] + _terms(block, block)
+    terms, cross = _terms(block, block)
+    return own[:, None] + terms, cross > 0
 
 
 def query_distances(rows, columns, counts, n_queries, reference):
     """BOSS distances from query triplets to reference histograms (csr).
 
     Only the query's words count, so only the reference columns that some
-    query uses are read.
+    query uses are read. Returns the distances and whether query and
+    reference share a word (as :func:`training_distances`).
     """
     own = np.bincount(rows, weights=counts**2, minlength=n_queries)
     used, block_columns = np.unique(columns, return_inverse=True)
     block = sparse.csr_matrix(
         (counts, (rows, block_columns)), shape=(n_queries, used.size)
     )
-    return own[:, None] + _terms(block, reference[:, used])
+    terms, cross = _terms(block, reference[:, used])
+    return own[:, None] + terms, cross > 0
 
 
 def boss_distance(A, B):

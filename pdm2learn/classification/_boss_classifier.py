@@ -5,6 +5,7 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils import check_random_state
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
+from threadpoolctl import threadpool_limits
 
 from pdm2learn._validation import squeeze_channel
 from pdm2learn.classification._boss import (
@@ -23,7 +24,7 @@ from pdm2learn.classification._sfa import (
 __all__ = ["BOSSClassifier"]
 
 
-def nearest(distances, priority):
+def nearest(distances, priority, shared=None):
     """Index of the nearest reference of each query; ties go to higher priority.
 
     Parameters
@@ -33,23 +34,43 @@ def nearest(distances, priority):
         Distinct numbers (a random permutation drawn in ``fit``), so that ties
         are broken at random but reproducibly, and a query's answer does not
         depend on the other queries in the batch.
+    shared : ndarray of bool of shape (n_queries, n_references) or None
+        Whether query and reference have a word in common. As in Schäfer's
+        implementation, a reference sharing no word with the query is not a
+        neighbour (unless no reference shares one).
     """
+    if shared is not None:
+        distances = np.where(shared | ~shared.any(axis=1, keepdims=True),
+                             distances, np.inf)  # fmt: skip
     best = distances.min(axis=1, keepdims=True)
     return np.where(distances == best, priority, -1).argmax(axis=1)
 
 
-def leave_one_out_accuracy(words, y_index, priority):
-    """Accuracy of 1-NN (BOSS distance, reduced bags) leaving each series out.
+def leave_one_out_nearest(words, priority):
+    """Nearest other training series by the BOSS distance of reduced bags.
 
     Parameters
     ----------
     words : ndarray of shape (n_series, n_windows)
         Word codes of the training series.
+    priority : ndarray of shape (n_series,)
+
+    Returns
+    -------
+    found : ndarray of shape (n_series,)
+        Index of each series' nearest neighbour among the others.
     """
     _, rows, columns, counts = count_words(words, True)
-    distances = training_distances(rows, columns, counts, words.shape[0])
+    distances, shared = training_distances(rows, columns, counts, words.shape[0])
     np.fill_diagonal(distances, np.inf)
-    return float(np.mean(y_index[nearest(distances, priority)] == y_index))
+    np.fill_diagonal(shared, False)
+    return nearest(distances, priority, shared)
+
+
+def leave_one_out_accuracy(words, y_index, priority):
+    """Accuracy of 1-NN (BOSS distance, reduced bags) leaving each series out."""
+    found = leave_one_out_nearest(words, priority)
+    return float(np.mean(y_index[found] == y_index))
 
 
 def check_targets(estimator, X, y):
@@ -185,9 +206,9 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
         _, rows, columns, counts = count_words(
             self._words(X), True, self.boss_.vocabulary_
         )
-        distances = query_distances(rows, columns, counts, X.shape[0],
-                                    self.histograms_)  # fmt: skip
-        return nearest(distances, self.priority_)
+        distances, shared = query_distances(rows, columns, counts, X.shape[0],
+                                            self.histograms_)  # fmt: skip
+        return nearest(distances, self.priority_, shared)
 
     def predict_proba(self, X):
         """One-hot class of the nearest training series.
@@ -202,8 +223,10 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
         """
         check_is_fitted(self)
         X = check_series(self, X, reset=False)
+        with threadpool_limits(limits=1, user_api="blas"):  # small products
+            found = self._nearest(X)
         proba = np.zeros((X.shape[0], self.classes_.size))
-        proba[np.arange(X.shape[0]), self.y_index_[self._nearest(X)]] = 1.0
+        proba[np.arange(X.shape[0]), self.y_index_[found]] = 1.0
         return proba
 
     def predict(self, X):
@@ -219,7 +242,8 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
         """
         check_is_fitted(self)
         X = check_series(self, X, reset=False)
-        return self.classes_[self.y_index_[self._nearest(X)]]
+        with threadpool_limits(limits=1, user_api="blas"):  # small products
+            return self.classes_[self.y_index_[self._nearest(X)]]
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

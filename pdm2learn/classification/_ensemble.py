@@ -8,12 +8,13 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils import check_random_state
 from sklearn.utils.parallel import Parallel, delayed
 from sklearn.utils.validation import check_is_fitted
+from threadpoolctl import threadpool_limits
 
 from pdm2learn.classification._boss import BOSS, bag_of_words
 from pdm2learn.classification._boss_classifier import (
     BOSSClassifier,
     check_targets,
-    leave_one_out_accuracy,
+    leave_one_out_nearest,
 )
 from pdm2learn.classification._sfa import (
     SFA,
@@ -43,31 +44,49 @@ def _search(X, y_index, priority, windows, norm_options, word_lengths, alphabet_
         histograms)``.
     """
     candidates = []
-    for norm_index, norm in enumerate(norm_options):
-        for window in windows:
-            available = n_fourier_values(window, norm)
-            lengths = sorted({min(n, available) for n in word_lengths}, reverse=True)
-            values = fourier_values(X, window, lengths[0], norm)
-            breakpoints = learn_breakpoints(values, window, alphabet_size)
-            codes = word_codes(symbolize(values, breakpoints), alphabet_size, lengths)
-            del values
-            best = None
-            for length in lengths:  # longest first; a shorter one must be better
-                accuracy = leave_one_out_accuracy(codes[length], y_index, priority)
-                if best is None or accuracy > best[0]:
-                    best = (accuracy, length)
-            accuracy, length = best
-            vocabulary, histograms = bag_of_words(codes[length], True)
-            candidates.append(
-                (accuracy, norm_index, window, length, breakpoints[:length],
-                 vocabulary, histograms)
-            )  # fmt: skip
+    # Many small matrix products: BLAS threads only contend (17x slower on a
+    # loaded 2-core machine); parallelism is over window lengths instead.
+    with threadpool_limits(limits=1, user_api="blas"):
+        for norm_index, norm in enumerate(norm_options):
+            candidates += _search_norm(X, y_index, priority, windows, norm_index,
+                                       norm, word_lengths, alphabet_size)  # fmt: skip
+    return candidates
+
+
+def _search_norm(X, y_index, priority, windows, norm_index, norm, word_lengths,
+                 alphabet_size):  # fmt: skip
+    """:func:`_search` for one normalisation option."""
+    candidates = []
+    for window in windows:
+        available = n_fourier_values(window, norm)
+        lengths = sorted({min(n, available) for n in word_lengths})
+        values = fourier_values(X, window, lengths[-1], norm)
+        breakpoints = learn_breakpoints(values, window, alphabet_size)
+        codes = word_codes(symbolize(values, breakpoints), alphabet_size, lengths)
+        del values
+        best = None
+        # Shortest first, keeping strict improvements only (Schäfer's order):
+        # on a tie the shorter, coarser word wins; a perfect one ends the search.
+        for length in lengths:
+            votes = y_index[leave_one_out_nearest(codes[length], priority)]
+            accuracy = float(np.mean(votes == y_index))
+            if best is None or accuracy > best[0]:
+                best = (accuracy, length, votes)
+            if accuracy == 1.0:
+                break
+        accuracy, length, votes = best
+        vocabulary, histograms = bag_of_words(codes[length], True)
+        candidates.append(
+            (accuracy, norm_index, window, length, breakpoints[:length],
+             vocabulary, histograms, votes)
+        )  # fmt: skip
     return candidates
 
 
 def _votes(members, X):
     """Class index voted by each member for each series, (n_members, n_series)."""
-    return np.array([m.y_index_[m._nearest(X)] for m in members])
+    with threadpool_limits(limits=1, user_api="blas"):  # small products
+        return np.array([m.y_index_[m._nearest(X)] for m in members])
 
 
 class BOSSEnsemble(ClassifierMixin, BaseEstimator):
@@ -233,6 +252,9 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         self.windows_ = self._window_grid(n_timepoints)
         self._check_params(self.windows_)
         priority = check_random_state(self.random_state).permutation(n_series)
+        import os
+        if os.environ.get("BOSS_TIE") == "first":
+            priority = np.arange(n_series)[::-1].copy()
         n_chunks = min(effective_n_jobs(self.n_jobs), self.windows_.size)
         norms = tuple(bool(n) for n in self.norm_options)
         found = Parallel(n_jobs=n_chunks)(
@@ -246,6 +268,16 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         )
         accuracy = np.array([c[0] for c in candidates])
         chosen = np.flatnonzero(accuracy >= self.threshold * accuracy.max())
+        if os.environ.get("BOSS_MODE") == "pernorm":
+            norm_of = np.array([c[1] for c in candidates])
+            best_norm = min(range(len(norms)), key=lambda i: -accuracy[norm_of == i].max())
+            sel = norm_of == best_norm
+            chosen = np.flatnonzero(sel & (accuracy >= self.threshold * accuracy[sel].max()))
+        votes = np.array([candidates[i][7] for i in chosen])
+        counts = np.zeros((n_series, self.classes_.size))
+        for v in votes:
+            counts[np.arange(n_series), v] += 1
+        self.loo_accuracy_ = float(np.mean(counts.argmax(axis=1) == y_index))
         if self.max_ensemble_size is not None:
             ranked = chosen[np.argsort(-accuracy[chosen], kind="stable")]
             chosen = np.sort(ranked[: self.max_ensemble_size])
@@ -259,7 +291,9 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
 
     def _member(self, candidate, norms, y_index, priority, n_timepoints):
         """A fitted BOSSClassifier from a search result, without refitting."""
-        _, norm_index, window, length, breakpoints, vocabulary, histograms = candidate
+        _, norm_index, window, length, breakpoints, vocabulary, histograms, _ = (
+            candidate
+        )
         params = {
             "window_size": int(window),
             "word_length": int(length),

@@ -45,13 +45,16 @@ def resolve_window(window_size, n_timepoints):
 
 
 def n_fourier_values(window, norm_mean):
-    """Real Fourier values a window of ``window`` samples carries.
+    """Real Fourier values a window of ``window`` samples offers a word.
 
-    The real and imaginary parts of the coefficients 0 … ⌊w/2⌋, without the
-    imaginary parts of the DC and (even w) Nyquist terms, which are zero: w
-    values in all, one fewer when the mean is removed (no DC term).
+    As in Schäfer's SFA, a word of length l holds the real and imaginary parts
+    of the first l/2 coefficients, ``Re X_0, Im X_0, Re X_1, Im X_1, …`` (the
+    layout of a real FFT; ``Im X_0`` is always 0, so its symbol is constant but
+    it counts towards l). Mean normalisation drops the first coefficient, both
+    of its values. The Nyquist term is not used: w values in all, w − 2 with
+    ``norm_mean``.
     """
-    return window - int(bool(norm_mean))
+    return window - 2 * int(bool(norm_mean))
 
 
 def check_word(word_length, alphabet_size, window, norm_mean):
@@ -80,12 +83,8 @@ def check_word(word_length, alphabet_size, window, norm_mean):
 
 def _value_order(n_values, norm_mean, window):
     """(coefficient index, imaginary?) of the first ``n_values`` Fourier values."""
-    order, k = [], int(bool(norm_mean))
-    while len(order) < n_values:
-        order.append((k, 0))
-        if k != 0 and 2 * k != window:
-            order.append((k, 1))
-        k += 1
+    k0 = int(bool(norm_mean))
+    order = [(k, imag) for k in range(k0, k0 + (n_values + 1) // 2) for imag in (0, 1)]
     return order[:n_values]
 
 

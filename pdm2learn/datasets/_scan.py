@@ -113,6 +113,9 @@ class ScanWriter:
         self.path = path
         self._file = f
         self._fields = [k for k in f if k != "lost_frames"]
+        n = _n_rows(f)
+        for name in self._fields:  # drop a row left half-written
+            f[name].resize(n, axis=0)
         f.swmr_mode = True
         return self
 
@@ -123,7 +126,7 @@ class ScanWriter:
         self.close()
 
     def __len__(self):
-        return len(self._file["waveforms"])
+        return _n_rows(self._file)
 
     @property
     def attrs(self):
@@ -135,31 +138,41 @@ class ScanWriter:
         return self._file[name][()]
 
     def append(self, row, lost_frames=()):
-        """Append one shot (a mapping with every field) and flush."""
-        n = len(self)
-        for name in self._fields:
-            ds = self._file[name]
-            ds.resize(n + 1, axis=0)
-            ds[n] = row[name]
-        if len(lost_frames):
-            ds = self._file["lost_frames"]
-            m = len(ds)
-            ds.resize(m + len(lost_frames), axis=0)
-            ds[m:] = lost_frames
-        self._file.flush()
+        """Append one shot (a mapping with every field) and flush.
 
-    def extend(self, arrays):
+        All or nothing: if anything fails (or Ctrl-C arrives) half way, the
+        shot is removed again before the exception propagates.
+        """
+        self.extend({name: [row[name]] for name in self._fields}, lost_frames)
+
+    def extend(self, arrays, lost_frames=()):
         """Append many shots: ``{name: array with one row per shot}``; flush."""
-        n = len(self)
-        for name in self._fields:
-            ds = self._file[name]
-            ds.resize(n + len(arrays[name]), axis=0)
-            ds[n:] = arrays[name]
-        self._file.flush()
+        f = self._file
+        n, m = len(self), len(f["lost_frames"])
+        try:
+            for name in self._fields:
+                ds = f[name]
+                ds.resize(n + len(arrays[name]), axis=0)
+                ds[n:] = arrays[name]
+            if len(lost_frames):
+                ds = f["lost_frames"]
+                ds.resize(m + len(lost_frames), axis=0)
+                ds[m:] = lost_frames
+        except BaseException:
+            for name in self._fields:
+                f[name].resize(n, axis=0)
+            f["lost_frames"].resize(m, axis=0)
+            raise
+        f.flush()
 
     def close(self):
         if self._file:
             self._file.close()
+
+
+def _n_rows(f):
+    """Shots in a scan file: rows that every per-shot dataset holds."""
+    return min(len(ds) for name, ds in f.items() if name != "lost_frames")
 
 
 def _repair(path):
@@ -251,10 +264,10 @@ def load_scan(path):
     data = Bunch(attrs=attrs, file=f)
     for key, value in attrs.items():
         data.setdefault(key, value)
-    n = len(f["waveforms"])
+    n = _n_rows(f)
     for name, ds in f.items():
         if name == "waveforms":
-            data.waveforms = ScanWaveforms(ds, attrs.get("waveform_scale", 1.0))
+            data.waveforms = ScanWaveforms(ds, attrs.get("waveform_scale", 1.0), n)
         else:
             values = ds[()] if name == "lost_frames" else ds[:n]
             if values.dtype.kind == "S":

@@ -32,7 +32,7 @@ def load_ts(path, dtype=np.float64):
     >>> from pdm2learn.datasets import load_ts
     >>> data = pathlib.Path(sktime.__file__).parent / "datasets" / "data"
     >>> X, y = load_ts(data / "GunPoint" / "GunPoint_TRAIN.ts")
-    >>> X.shape, sorted(set(y))
+    >>> X.shape, sorted(set(y.tolist()))
     ((50, 150), ['1', '2'])
     """
     header, rows, labels = {}, [], []

@@ -31,9 +31,14 @@ MAX_LINE = 95  # Marlin MAX_CMD_SIZE 96 incl. NUL
 CHIRON_LIMITS = {"x": (-10.0, 410.0), "y": (0.0, 410.0), "z": (0.0, 455.0)}
 _LONG = ("G28", "G29", "G4", "M400", "M109", "M190")
 _FATAL = ("kill()", "halted", "Printer stopped", "MINTEMP", "MAXTEMP", "Thermal")
-_RESEND = re.compile(r"^(?:resend|rs)\b\s*:?\s*(?:N\s*:?\s*)?(-?\d+)", re.IGNORECASE)
-_LAST_LINE = re.compile(r"Last Line:\s*(-?\d+)")
+# Numbers must end the line: a garbled digit must not read as another line.
+_RESEND = re.compile(
+    r"^(?:resend|rs)\b\s*:?\s*(?:N\s*:?\s*)?(-?\d+)\s*$", re.IGNORECASE
+)
+_LAST_LINE = re.compile(r"Last Line:\s*(-?\d+)\s*$")
 _AXIS = re.compile(r"\b([XYZE])0?:\s*(-?\d+(?:\.\d*)?)")
+# The whole part before "Count": a garbled byte must not give a wrong position.
+_POSITION = re.compile(r"\s*(?:[XYZE]0?:\s*-?\d+(?:\.\d*)?\s*)+")
 
 
 @dataclass(frozen=True)
@@ -77,7 +82,7 @@ def parse_reply(text):
         return Reply("echo", s)
     head = s.split("Count", 1)[0]
     axes = {k.lower(): float(v) for k, v in _AXIS.findall(head)}
-    if {"x", "y", "z"} <= axes.keys():
+    if {"x", "y", "z"} <= axes.keys() and _POSITION.fullmatch(head):
         return Reply("position", s, position=axes)
     return Reply("other", s)
 
@@ -378,8 +383,9 @@ class GcodeMotion:
         hard_deadline = start + 4 * timeout  # busy: keepalives extend up to this
         cursor = number  # line in flight (earlier lines when asked to resend)
         output = []
-        probes = 0
+        probes = 0  # consecutive silences answered by sending the line again
         requests = {}
+        rejected = None  # Last Line of a line error whose Resend: is still due
         last_heard = start
         while True:
             # Silence is probed by sending the line again; long commands back
@@ -388,7 +394,18 @@ class GcodeMotion:
                 probes if long_running else 0))  # fmt: skip
             text = self._readline(wait_until)
             now = time.monotonic()
-            if text is None:
+            if text is not None:
+                last_heard = now
+                reply, ok_follows = parse_reply(text), True
+                if reply.kind == "ok" and rejected is not None:
+                    # The Resend: between a line error and this ok was lost:
+                    # the ok does not acknowledge the rejected line.
+                    reply, ok_follows = Reply("resend", text, line=rejected + 1), False
+            elif rejected is not None:
+                # A line error, then silence: its Resend: (and ok) were lost.
+                last_heard = now
+                reply, ok_follows = Reply("resend", "", line=rejected + 1), False
+            else:
                 if now >= deadline or (probes >= self.max_probes and not long_running):
                     raise MotionTimeout(
                         f"no 'ok' for {command!r} (line {number}) within "
@@ -402,56 +419,68 @@ class GcodeMotion:
                 self._write(self._history[cursor])
                 last_heard = now
                 continue
-            last_heard = now
-            reply = parse_reply(text)
             if reply.kind == "ok":
+                probes = 0
                 if cursor == number:
                     return output
                 cursor += 1
                 self._write(self._history[cursor])
             elif reply.kind == "resend":
+                probes, rejected = 0, None
                 asked = reply.line
+                if asked <= 1 < number - 1:
+                    raise self._reset(
+                        command, f"it asked for line {asked} while at line {number}"
+                    )
                 if self._stale is not None and asked == self._stale[0] + 1:
                     # The answer to a duplicate sent while waiting: the firmware
                     # has line asked - 1.
                     line, count = self._stale
                     self._stale = (line, count - 1) if count > 1 else None
-                    self._optional_ok()
-                    if line == cursor == number:
-                        return output
-                    continue
-                if asked == cursor + 1 and cursor == number:
-                    self._optional_ok()  # the firmware already has our line
-                    return output
-                if asked not in self._history or asked > cursor:
+                    if asked <= cursor:
+                        if ok_follows:
+                            self._optional_ok()
+                        continue
+                if asked > number + 1 or (
+                    asked <= number and asked not in self._history
+                ):
                     logger.info("ignoring request for line %s never sent", asked)
                     continue
-                requests[asked] = requests.get(asked, 0) + 1
-                if requests[asked] > self.max_resends:
-                    raise MotionError(
-                        f"the firmware asked {requests[asked]} times for line "
-                        f"{asked} ({self._history[asked]!r}); the link is too "
-                        "noisy. Check the USB cable and grounding."
-                    )
-                self._optional_ok()
+                if asked <= cursor:
+                    requests[asked] = requests.get(asked, 0) + 1
+                    if requests[asked] > self.max_resends:
+                        raise MotionError(
+                            f"the firmware asked {requests[asked]} times for line "
+                            f"{asked} ({self._history[asked]!r}); the link is too "
+                            "noisy. Check the USB cable and grounding."
+                        )
+                    self.resends += 1
+                if ok_follows:
+                    self._optional_ok()
+                if asked == number + 1:  # the firmware has every line
+                    return output
+                # The firmware has every line before asked: continue from there.
                 cursor = asked
-                self.resends += 1
                 self._write(self._history[cursor])
             elif reply.kind == "start":
-                self.close()
-                raise BoardReset(
-                    f"the motion controller on {self.port!r} reset while running "
-                    f"{command!r}: its position is lost. Reconnect, home (G28) and "
-                    "resume the scan."
-                )
+                raise self._reset(command, "it printed 'start'")
             elif reply.kind == "error":
                 if reply.fatal:
                     raise FirmwareError(
                         f"the firmware stopped: {reply.text!r}. Fix the cause "
                         "(thermistor, endstops), then reset the board or send M999."
                     )
-                if "Line Number" in text or "checksum" in text.lower():
-                    continue  # a Resend follows (or, for a missing N, a probe)
+                if (
+                    reply.last_line is not None
+                    or "Line Number" in text
+                    or "checksum" in text.lower()
+                ):
+                    # A line error (even garbled, "Last Line:" marks it): a
+                    # Resend: follows, except after "No Line Number with
+                    # checksum" (stock firmware), which a probe answers.
+                    if "No Line Number" not in text and reply.last_line is not None:
+                        rejected = reply.last_line
+                    continue
                 raise MotionError(
                     f"the firmware reported {reply.text!r} for {command!r}."
                 )
@@ -459,6 +488,15 @@ class GcodeMotion:
                 deadline = min(hard_deadline, max(deadline, now + self.timeout))
             else:
                 output.append(text)
+
+    def _reset(self, command, evidence):
+        """Close the port; return the :class:`BoardReset` to raise."""
+        self.close()
+        return BoardReset(
+            f"the motion controller on {self.port!r} reset while running "
+            f"{command!r} ({evidence}): its position is lost. Reconnect, home "
+            "(G28) and resume the scan."
+        )
 
     # -- motion ------------------------------------------------------------------
 

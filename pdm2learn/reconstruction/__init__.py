@@ -1,5 +1,9 @@
 """Object reconstruction from calibrated ranging (paper §V-D/E)."""
 
-from pdm2learn.reconstruction._reconstructor import Reconstructor, contour_error
+from pdm2learn.reconstruction._reconstructor import (
+    Reconstructor,
+    contour_error,
+    register_contour,
+)
 
-__all__ = ["Reconstructor", "contour_error"]
+__all__ = ["Reconstructor", "contour_error", "register_contour"]

@@ -8,7 +8,7 @@ from scipy.optimize import least_squares
 from sklearn.base import BaseEstimator
 from sklearn.utils.validation import check_is_fitted
 
-__all__ = ["Reconstructor", "contour_error"]
+__all__ = ["Reconstructor", "contour_error", "register_contour"]
 
 _POSE = ("sx", "sy", "sz", "theta")
 
@@ -129,9 +129,8 @@ class Reconstructor(BaseEstimator):
             header = [
                 "ply",
                 "format ascii 1.0",
-                "comment units mm; modality " + " ".join(
-                    f"{i}={m}" for m, i in codes.items()
-                ),
+                "comment units mm; modality "
+                + " ".join(f"{i}={m}" for m, i in codes.items()),
                 f"element vertex {len(points)}",
                 "property float x",
                 "property float y",
@@ -158,15 +157,92 @@ class Reconstructor(BaseEstimator):
         return tags
 
 
+def _polygon_offset(points, contour):
+    """Vector from the nearest point of the closed polygon to each 2-D point."""
+    ax, ay = contour[:, 0], contour[:, 1]
+    abx, aby = np.roll(ax, -1) - ax, np.roll(ay, -1) - ay
+    rx = points[:, :1] - ax
+    ry = points[:, 1:2] - ay
+    t = np.clip((rx * abx + ry * aby) / (abx * abx + aby * aby), 0.0, 1.0)
+    ox, oy = rx - t * abx, ry - t * aby
+    rows = np.arange(len(points))
+    nearest = (ox * ox + oy * oy).argmin(axis=1)
+    return np.column_stack([ox[rows, nearest], oy[rows, nearest]])
+
+
 def _segment_distance(points, contour):
     """Distance from each 2-D point to the closed polygon ``contour``."""
-    a = contour
-    b = np.roll(contour, -1, axis=0)
-    ab = b - a
-    rel = points[:, None, :] - a[None]
-    t = np.clip(np.einsum("nmk,mk->nm", rel, ab) / np.einsum("mk,mk->m", ab, ab), 0, 1)
-    nearest = a[None] + t[..., None] * ab[None]
-    return np.linalg.norm(points[:, None, :] - nearest, axis=2).min(axis=1)
+    return np.linalg.norm(_polygon_offset(points, contour), axis=1)
+
+
+def _check_contour_input(points, contour):
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 2 or points.shape[1] < 2:
+        raise ValueError("points must be an (n, 2) or (n, 3) array of coordinates.")
+    points = points[:, :2]
+    contour = np.asarray(contour, dtype=float)
+    if len(points) == 0 or not np.all(np.isfinite(points)):
+        raise ValueError("points must be a non-empty array of finite coordinates.")
+    if contour.ndim != 2 or contour.shape[0] < 2 or contour.shape[1] != 2:
+        raise ValueError("contour must be an (m, 2) array of polygon vertices.")
+    return points, contour
+
+
+def register_contour(points, contour):
+    """Place a ground-truth contour (2-D rotation and translation) on the points.
+
+    A caliper gives an object's cross-section shape, not where it stands on
+    the turntable; the pose is the one that brings the contour closest to the
+    reconstructed points (robust ``soft_l1`` loss, four starting rotations).
+
+    Parameters
+    ----------
+    points : array-like of shape (n, 2) or (n, 3)
+        Reconstructed points in mm; only ``x`` and ``y`` are used.
+    contour : array-like of shape (m, 2)
+        Vertices of the closed ground-truth polygon in mm.
+
+    Returns
+    -------
+    placed : ndarray of shape (m, 2)
+        The contour's vertices at the fitted pose, in mm.
+    """
+    points, contour = _check_contour_input(points, contour)
+
+    def rotation(angle):
+        c, s = np.cos(angle), np.sin(angle)
+        return np.array([[c, s], [-s, c]]), np.array([[-s, c], [-c, -s]])
+
+    def residuals(p):
+        # Distance of each point to the contour moved by (angle, shift): that of
+        # the point moved back, u = (x − shift) Rᵀ, to the contour itself.
+        rot, _ = rotation(p[0])
+        return _segment_distance((points - p[1:]) @ rot.T, contour)
+
+    def jacobian(p):
+        rot, d_rot = rotation(p[0])
+        back = points - p[1:]
+        offset = _polygon_offset(back @ rot.T, contour)
+        length = np.linalg.norm(offset, axis=1, keepdims=True)
+        gradient = np.divide(offset, length, out=np.zeros_like(offset),
+                             where=length > 1e-12)  # fmt: skip
+        d_angle = np.einsum("nk,nk->n", gradient, back @ d_rot.T)
+        return np.column_stack([d_angle, -gradient @ rot])
+
+    shift = points.mean(axis=0) - contour.mean(axis=0)
+    best = None
+    for start in np.radians([0.0, 45.0, 90.0, 135.0]):
+        fit = least_squares(
+            residuals,
+            np.array([start, *shift]),
+            jac=jacobian,
+            loss="soft_l1",
+            f_scale=0.2,
+        )
+        if best is None or fit.cost < best.cost:
+            best = fit
+    rot, _ = rotation(best.x[0])
+    return contour @ rot + best.x[1:]
 
 
 def contour_error(points, contour, register=True):
@@ -175,7 +251,7 @@ def contour_error(points, contour, register=True):
     The paper's metric ``e = d(X_ij, E_i)`` (§V-D). The ground truth is what a
     lab measures with a caliper: the object's cross-section shape, not where
     it stands on the turntable, so with ``register=True`` the contour is
-    first placed (2-D rotation and translation) to fit the points best.
+    first placed by :func:`register_contour`.
 
     Parameters
     ----------
@@ -191,28 +267,7 @@ def contour_error(points, contour, register=True):
     errors : ndarray of shape (n,)
         Distances in mm.
     """
-    points = np.asarray(points, dtype=float)[:, :2]
-    contour = np.asarray(contour, dtype=float)
-    if len(points) == 0 or not np.all(np.isfinite(points)):
-        raise ValueError("points must be a non-empty array of finite coordinates.")
-    if contour.ndim != 2 or contour.shape[0] < 2 or contour.shape[1] != 2:
-        raise ValueError("contour must be an (m, 2) array of polygon vertices.")
-    if not register:
-        return _segment_distance(points, contour)
-
-    def moved(p):
-        c, s = np.cos(p[0]), np.sin(p[0])
-        return contour @ np.array([[c, s], [-s, c]]) + p[1:]
-
-    shift = points.mean(axis=0) - contour.mean(axis=0)
-    best = None
-    for start in np.radians([0.0, 45.0, 90.0, 135.0]):
-        fit = least_squares(
-            lambda p: _segment_distance(points, moved(p)),
-            np.array([start, *shift]),
-            loss="soft_l1",
-            f_scale=0.2,
-        )
-        if best is None or fit.cost < best.cost:
-            best = fit
-    return _segment_distance(points, moved(best.x))
+    points, contour = _check_contour_input(points, contour)
+    if register:
+        contour = register_contour(points, contour)
+    return _segment_distance(points, contour)

@@ -179,13 +179,19 @@ class VirtualScanner:
             ``theta`` (rad), ``sx``, ``sy``, ``sz`` (mm).
         """
         y = self.center[1] - 200.0 if start is None else start
-        for _ in range(50):  # find the surface before the first shot
+        found = 0
+        for _ in range(80):  # approach the surface before the first shot
             t, _, _ = self.cast(np.array([[self.center[0] + lateral, y, height]]),
                                 np.array([angles[0]]))  # fmt: skip
-            if np.isfinite(t[0]):
-                y += t[0] - standoff
+            if not np.isfinite(t[0]):
+                y += 5.0
+                continue
+            # The beam is not along Y: a Y move shifts where it lands, so the
+            # approach repeats until the range reads the standoff.
+            found += 1
+            y += t[0] - standoff
+            if abs(t[0] - standoff) < 1e-3 or found >= 20:
                 break
-            y += 5.0
         rows = []
         for theta in angles:
             stage = np.array([self.center[0] + lateral, y, height])

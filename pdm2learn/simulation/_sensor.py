@@ -84,6 +84,16 @@ class VirtualSensor:
         Relative standard deviation of the laser pulse energy.
     n_average : int, default=1
         Shots averaged by the digitiser for each returned waveform.
+    gain : float, default=1.0
+        Amplifier gain before the digitiser (what a lab sets per experiment so
+        that its targets fill the ADC range).
+    adc_full_scale : float or None, default=None
+        Full-scale amplitude of the digitiser, in the waveform's units after
+        ``gain``: the averaged record is clipped to ±full scale and quantised
+        to ``adc_bits``. ``None`` is an ideal digitiser (no clipping, no
+        quantisation).
+    adc_bits : int, default=12
+        ADC resolution (the STM32H743's ADC is 12–16 bit).
     """
 
     def __init__(
@@ -111,6 +121,9 @@ class VirtualSensor:
         trigger_jitter=10e-9,
         energy_jitter=0.03,
         n_average=1,
+        gain=1.0,
+        adc_full_scale=None,
+        adc_bits=12,
     ):
         self.fs = fs
         self.duration = duration
@@ -135,6 +148,9 @@ class VirtualSensor:
         self.trigger_jitter = trigger_jitter
         self.energy_jitter = energy_jitter
         self.n_average = n_average
+        self.gain = gain
+        self.adc_full_scale = adc_full_scale
+        self.adc_bits = adc_bits
 
     def __repr__(self):
         return f"{type(self).__name__}(fs={self.fs:g}, temperature={self.temperature})"
@@ -300,7 +316,16 @@ class VirtualSensor:
             waveforms[start : start + chunk.size] = self.fs * fft.irfft(
                 spectrum, n_fft, axis=1
             )[:, :n] + self._noise(chunk.size, n, rng)
-        return waveforms
+        return self._digitise(waveforms)
+
+    def _digitise(self, waveforms):
+        """Amplifier gain, then clipping and quantisation by the ADC."""
+        waveforms = waveforms * self.gain if self.gain != 1.0 else waveforms
+        if self.adc_full_scale is None:
+            return waveforms
+        lsb = 2.0 * self.adc_full_scale / 2 ** int(self.adc_bits)
+        clipped = np.clip(waveforms, -self.adc_full_scale, self.adc_full_scale - lsb)
+        return np.round(clipped / lsb) * lsb
 
     def _target_spectrum(self, d, material, f, reflection, alpha):
         """Sum of the OA, US, OA₂ and US₂ arrivals, shape ``(len(d), len(f))``."""
@@ -322,6 +347,7 @@ class VirtualSensor:
             visible = delay_path / c <= latest
             return visible * amplitude * air * np.exp(-2j * np.pi * f * delay_path / c)
 
+        oa = oa * material.optoacoustic_shape(f)  # 1 for a thick metal
         oa1 = arrival(oa * g_oa, 1, path + b_oa)
         us1 = arrival(us * reflection * g_us, 2, 2 * (path + b_us))
         oa2 = arrival(oa * g_oa * echo, 3, 3 * path + b_oa + 2 * b_us)
