@@ -7,7 +7,8 @@ a second fit (warm), predict, accuracy on the official test split, and the
 peak resident memory of the process above its level just before the first
 fit. Datasets: the UCR sets shipped inside the sktime package (GunPoint,
 ArrowHead, ItalyPowerDemand; read locally, nothing downloaded) and a synthetic
-200 × 427 six-class set. All with ``n_jobs=1`` unless the row says otherwise.
+200 × 427 six-class set. All with ``n_jobs=1`` unless the row says otherwise
+(pdm2learn-n_jobs=2: threads over window lengths, side by side with n_jobs=1).
 
 Run::
 

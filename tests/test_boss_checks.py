@@ -12,12 +12,18 @@ from pdm2learn.classification import BOSS, SFA, BOSSClassifier, BOSSEnsemble
 
 SHORT = "a 1-sample series is shorter than any window; fit says so, not n_features"
 
+# A mean-normalised 2-sample window has only its Nyquist term, which SFA does
+# not use, so the tiniest windows are checked without mean normalisation.
+TINY = {"window_size": 0.5, "word_length": 1, "alphabet_size": 2, "norm_mean": False}
+
 ESTIMATORS = [
-    SFA(window_size=0.5, word_length=1, alphabet_size=2),
-    BOSS(window_size=0.5, word_length=1, alphabet_size=2, sparse=False),
-    BOSS(window_size=0.5, word_length=1, alphabet_size=2),
-    BOSSClassifier(window_size=0.5, word_length=1, alphabet_size=2, random_state=0),
-    BOSSEnsemble(min_window=2, word_lengths=(2, 1), random_state=0),
+    SFA(**TINY),
+    BOSS(**TINY, sparse=False),
+    BOSS(**TINY),
+    BOSSClassifier(**TINY, random_state=0),
+    BOSSEnsemble(
+        min_window=2, word_lengths=(2, 1), norm_options=(False,), random_state=0
+    ),
 ]
 
 EXPECTED_FAILED_CHECKS = {

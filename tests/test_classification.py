@@ -59,10 +59,11 @@ def _two_tones(n_per_class=8, n=64, seed=0):
 
 
 def test_fourier_values_by_hand():
-    # x = 0, 1, 0, −1, … ; window 4: X₁ = (a0 − a2) + i(a3 − a1), std = 1/√2.
+    # x = 0, 1, 0, −1, … ; window 4: X₁ = (a0 − a2) + i(a3 − a1), std = 1/√2;
+    # the imaginary part is negated (Schäfer's sign convention).
     x = np.array([[0, 1, 0, -1, 0, 1, 0, -1]], dtype=float)
     values = fourier_values(x, window=4, n_values=2, norm_mean=True)
-    expected = [[0, -R2], [R2, 0], [0, R2], [-R2, 0], [0, -R2]]
+    expected = [[0, R2], [R2, 0], [0, -R2], [-R2, 0], [0, R2]]
     np.testing.assert_allclose(values[0], expected, atol=1e-12)
 
 
@@ -71,22 +72,21 @@ def test_fourier_values_by_hand():
 def test_fourier_values_match_fft_of_each_window(window, norm_mean):
     rng = np.random.default_rng(window)
     X = rng.normal(size=(3, 40)) + 5.0
-    n_values = window - norm_mean
+    n_values = window - 2 * norm_mean
     values = fourier_values(X, window, n_values, norm_mean)
     windows = np.lib.stride_tricks.sliding_window_view(X, window, axis=1)
     spectra = np.fft.rfft(windows, axis=-1) / windows.std(axis=-1, keepdims=True)
-    parts = []
-    for k in range(int(norm_mean), window // 2 + 1):
+    parts = []  # Re X_0, Im X_0 (= 0), Re X_1, −Im X_1, …; no Nyquist term
+    for k in range(int(norm_mean), (window + 1) // 2):
         parts.append(spectra[..., k].real)
-        if k != 0 and 2 * k != window:
-            parts.append(spectra[..., k].imag)
+        parts.append(-spectra[..., k].imag)
     np.testing.assert_allclose(values, np.stack(parts, -1)[..., :n_values],
                                atol=1e-9)  # fmt: skip
 
 
 def test_breakpoints_and_symbols_by_hand():
     # Six values, one window each (window 1: all disjoint), 3 letters: ranks
-    # ⌊6/3⌋ = 2 and ⌊12/3⌋ = 4 of 0…5 are 2 and 4.
+    # ⌈6/3⌉ = 2 and ⌈12/3⌉ = 4 of 0…5 are 2 and 4.
     values = np.array([5, 1, 4, 2, 3, 0], dtype=float).reshape(1, 6, 1)
     breakpoints = learn_breakpoints(values, window=1, alphabet_size=3)
     np.testing.assert_array_equal(breakpoints, [[2.0, 4.0]])
@@ -97,17 +97,18 @@ def test_breakpoints_and_symbols_by_hand():
 
 def test_sfa_words_by_hand():
     # Training: cos(πj/2 + π/4) and its negative, window 4. Their disjoint
-    # windows (j = 0 and 4) have (Re X₁, Im X₁)/std = (2, 2) and (−2, −2), so
-    # with 2 letters both breakpoints are 2. The query cos(πj/2) has windows
-    # (2√2, 0), (0, 2√2), (−2√2, 0), (0, −2√2), (2√2, 0): words ba ab aa aa ba.
+    # windows (j = 0 and 4) have (Re X₁, −Im X₁)/std = (2, −2) and (−2, 2), so
+    # with 2 letters both breakpoints are 2 (rank ⌈2/2⌉ = 1). The query cos(πj/2)
+    # has windows (2√2, 0), (0, −2√2), (−2√2, 0), (0, 2√2), (2√2, 0): words
+    # ba aa aa ab ba.
     j = np.arange(8)
     train = np.cos(np.pi * j / 2 + np.pi / 4)
     sfa = SFA(window_size=4, word_length=2, alphabet_size=2)
     sfa.fit(np.vstack([train, -train]))
     np.testing.assert_allclose(sfa.breakpoints_, [[2.0], [2.0]])
     words = sfa.transform(np.cos(np.pi * j / 2)[None])
-    np.testing.assert_array_equal(words, [[2, 1, 0, 0, 2]])
-    assert list(word_strings(words[0], 2, 2)) == ["ba", "ab", "aa", "aa", "ba"]
+    np.testing.assert_array_equal(words, [[2, 0, 0, 1, 2]])
+    assert list(word_strings(words[0], 2, 2)) == ["ba", "aa", "aa", "ab", "ba"]
 
 
 def test_sfa_is_invariant_to_offset_and_scale_with_norm_mean():
@@ -168,12 +169,14 @@ def test_fast_training_distances_equal_boss_distance():
     words = rng.integers(0, 30, size=(7, 40))
     _, bags = bag_of_words(words, True)
     _, rows, columns, counts = count_words(words, True)
-    np.testing.assert_allclose(training_distances(rows, columns, counts, 7),
-                               boss_distance(bags, bags))  # fmt: skip
+    distances, shared = training_distances(rows, columns, counts, 7)
+    np.testing.assert_allclose(distances, boss_distance(bags, bags))
+    dense = bags.toarray()
+    np.testing.assert_array_equal(shared, (dense > 0) @ (dense > 0).T)
 
 
 def test_boss_histograms_by_hand():
-    # The query of test_sfa_words_by_hand: words ba ab aa aa ba → aa 1, ab 1,
+    # The query of test_sfa_words_by_hand: words ba aa aa ab ba → aa 1, ab 1,
     # ba 2 after numerosity reduction (aa 2 without).
     j = np.arange(8)
     train = np.cos(np.pi * j / 2 + np.pi / 4)
@@ -311,3 +314,42 @@ def test_ensemble_parameter_errors():
         BOSSEnsemble(threshold=1.5).fit(X, y)
     with pytest.raises(ValueError, match="window_step must be an int >= 1"):
         BOSSEnsemble(window_step=0).fit(X, y)
+
+
+def test_breakpoints_skip_duplicates_like_schaefer():
+    # Eight values 0 0 0 0 0 0 1 2 (window 1), 4 letters: rank ⌈8/4⌉ = 2 gives
+    # 0; rank 4 is 0 again, so the next larger value, 1; rank 6 is 1 again:
+    # 2. Nothing is left for a fourth letter in 0 0 0 0 0 0 0 1: +inf.
+    values = np.array([0, 0, 0, 0, 0, 0, 1, 2], dtype=float).reshape(1, 8, 1)
+    np.testing.assert_array_equal(learn_breakpoints(values, 1, 4), [[0, 1, 2]])
+    values = np.array([0, 0, 0, 0, 0, 0, 0, 1], dtype=float).reshape(1, 8, 1)
+    np.testing.assert_array_equal(learn_breakpoints(values, 1, 4),
+                                  [[0, 1, np.inf]])  # fmt: skip
+
+
+def test_nearest_ignores_references_sharing_no_word():
+    from pdm2learn.classification._boss_classifier import nearest
+
+    distances = np.array([[4.0, 5.0], [4.0, 5.0]])
+    shared = np.array([[False, True], [False, False]])
+    # Row 0: reference 0 is nearer but shares no word; row 1: no reference
+    # shares one, so all count.
+    np.testing.assert_array_equal(nearest(distances, np.array([0, 1]), shared),
+                                  [1, 0])  # fmt: skip
+
+
+def test_ensemble_prefers_the_shorter_word_on_ties():
+    from pdm2learn.classification._boss_classifier import (
+        leave_one_out_accuracy,
+    )
+
+    X, y = _two_tones()
+    clf = BOSSEnsemble(random_state=0, word_lengths=(8, 4)).fit(X, y)
+    # Where length 4 is already perfect the search stops there; 8 is kept only
+    # where it is strictly better.
+    for member, accuracy in zip(clf.estimators_, clf.member_accuracies_, strict=True):
+        words = member._words(X)
+        short = leave_one_out_accuracy(words // 4**4, member.y_index_,
+                                       member.priority_)  # fmt: skip
+        assert member.word_length == 4 or accuracy > short
+    assert clf.train_accuracy_ == 1.0

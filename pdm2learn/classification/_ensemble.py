@@ -44,12 +44,9 @@ def _search(X, y_index, priority, windows, norm_options, word_lengths, alphabet_
         histograms)``.
     """
     candidates = []
-    # Many small matrix products: BLAS threads only contend (17x slower on a
-    # loaded 2-core machine); parallelism is over window lengths instead.
-    with threadpool_limits(limits=1, user_api="blas"):
-        for norm_index, norm in enumerate(norm_options):
-            candidates += _search_norm(X, y_index, priority, windows, norm_index,
-                                       norm, word_lengths, alphabet_size)  # fmt: skip
+    for norm_index, norm in enumerate(norm_options):
+        candidates += _search_norm(X, y_index, priority, windows, norm_index,
+                                   norm, word_lengths, alphabet_size)  # fmt: skip
     return candidates
 
 
@@ -85,8 +82,7 @@ def _search_norm(X, y_index, priority, windows, norm_index, norm, word_lengths,
 
 def _votes(members, X):
     """Class index voted by each member for each series, (n_members, n_series)."""
-    with threadpool_limits(limits=1, user_api="blas"):  # small products
-        return np.array([m.y_index_[m._nearest(X)] for m in members])
+    return np.array([m.y_index_[m._nearest(X)] for m in members])
 
 
 class BOSSEnsemble(ClassifierMixin, BaseEstimator):
@@ -95,9 +91,9 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
     For each window length (from ``min_window`` to ``max_window`` in steps of
     ``window_step``) and each mean-normalisation option, the word length with
     the best leave-one-out 1-NN accuracy on the training set is chosen (the
-    longest on ties); every such :class:`BOSSClassifier` whose accuracy is
-    within ``threshold`` of the best one becomes a member, and the members
-    vote. The search is parallel over window lengths.
+    shortest on ties, as in Schäfer's code); every such :class:`BOSSClassifier`
+    whose accuracy is within ``threshold`` of the best one becomes a member,
+    and the members vote. The search is parallel over window lengths.
 
     Parameters
     ----------
@@ -123,8 +119,9 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
     random_state : int, RandomState instance or None, default=None
         Breaks nearest-neighbour ties (see :class:`BOSSClassifier`).
     n_jobs : int or None, default=None
-        Parallel jobs over window lengths in ``fit`` and over members in
-        ``predict``; ``None`` means 1 unless in a ``joblib.parallel_config``
+        Threads over window lengths in ``fit`` and over members in
+        ``predict`` (no start-up cost; numpy and scipy release the GIL in
+        the inner loops); ``None`` means 1 unless in a ``joblib.parallel_config``
         context, ``-1`` means all processors.
 
     Attributes
@@ -135,6 +132,10 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         The fitted members.
     member_accuracies_ : ndarray of shape (n_estimators_,)
         Leave-one-out training accuracy of each member.
+    train_accuracy_ : float
+        Accuracy of the members' majority vote of their leave-one-out
+        predictions on the training set (optimistic: the members were chosen
+        by the same predictions); a training-only way to compare settings.
     windows_ : ndarray of int
         The window lengths searched, in samples.
     n_estimators_ : int
@@ -252,32 +253,24 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         self.windows_ = self._window_grid(n_timepoints)
         self._check_params(self.windows_)
         priority = check_random_state(self.random_state).permutation(n_series)
-        import os
-        if os.environ.get("BOSS_TIE") == "first":
-            priority = np.arange(n_series)[::-1].copy()
         n_chunks = min(effective_n_jobs(self.n_jobs), self.windows_.size)
         norms = tuple(bool(n) for n in self.norm_options)
-        found = Parallel(n_jobs=n_chunks)(
-            delayed(_search)(X, y_index, priority, self.windows_[i::n_chunks],
-                             norms, tuple(self.word_lengths), self.alphabet_size)
-            for i in range(n_chunks)
-        )  # fmt: skip
+        # Threads share X and release the GIL in numpy/scipy's inner loops. BLAS
+        # is held to one thread (set once here: threadpoolctl's limit is
+        # process-wide): on these many small products its threads only
+        # contend (17x slower on a loaded 2-core machine).
+        with threadpool_limits(limits=1, user_api="blas"):
+            found = Parallel(n_jobs=n_chunks, prefer="threads")(
+                delayed(_search)(X, y_index, priority, self.windows_[i::n_chunks],
+                                 norms, tuple(self.word_lengths), self.alphabet_size)
+                for i in range(n_chunks)
+            )  # fmt: skip
         # Search order (norm option, then window), whatever the chunking.
         candidates = sorted(
             (c for chunk in found for c in chunk), key=lambda c: (c[1], c[2])
         )
         accuracy = np.array([c[0] for c in candidates])
         chosen = np.flatnonzero(accuracy >= self.threshold * accuracy.max())
-        if os.environ.get("BOSS_MODE") == "pernorm":
-            norm_of = np.array([c[1] for c in candidates])
-            best_norm = min(range(len(norms)), key=lambda i: -accuracy[norm_of == i].max())
-            sel = norm_of == best_norm
-            chosen = np.flatnonzero(sel & (accuracy >= self.threshold * accuracy[sel].max()))
-        votes = np.array([candidates[i][7] for i in chosen])
-        counts = np.zeros((n_series, self.classes_.size))
-        for v in votes:
-            counts[np.arange(n_series), v] += 1
-        self.loo_accuracy_ = float(np.mean(counts.argmax(axis=1) == y_index))
         if self.max_ensemble_size is not None:
             ranked = chosen[np.argsort(-accuracy[chosen], kind="stable")]
             chosen = np.sort(ranked[: self.max_ensemble_size])
@@ -286,6 +279,11 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
             for i in chosen
         ]
         self.member_accuracies_ = accuracy[chosen]
+        # The members' leave-one-out votes give the ensemble's own estimate.
+        counts = np.zeros((n_series, self.classes_.size))
+        for i in chosen:
+            counts[np.arange(n_series), candidates[i][7]] += 1.0
+        self.train_accuracy_ = float(np.mean(counts.argmax(axis=1) == y_index))
         self.n_estimators_ = len(self.estimators_)
         return self
 
@@ -327,12 +325,13 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         check_is_fitted(self)
         X = check_series(self, X, reset=False)
         n_chunks = min(effective_n_jobs(self.n_jobs), self.n_estimators_)
-        votes = np.concatenate(
-            Parallel(n_jobs=n_chunks)(
-                delayed(_votes)(self.estimators_[i::n_chunks], X)
-                for i in range(n_chunks)
+        with threadpool_limits(limits=1, user_api="blas"):  # small products
+            votes = np.concatenate(
+                Parallel(n_jobs=n_chunks, prefer="threads")(
+                    delayed(_votes)(self.estimators_[i::n_chunks], X)
+                    for i in range(n_chunks)
+                )
             )
-        )
         proba = np.zeros((X.shape[0], self.classes_.size))
         for member_votes in votes:
             proba[np.arange(X.shape[0]), member_votes] += 1.0

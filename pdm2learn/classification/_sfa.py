@@ -51,10 +51,13 @@ def n_fourier_values(window, norm_mean):
     of the first l/2 coefficients, ``Re X_0, Im X_0, Re X_1, Im X_1, …`` (the
     layout of a real FFT; ``Im X_0`` is always 0, so its symbol is constant but
     it counts towards l). Mean normalisation drops the first coefficient, both
-    of its values. The Nyquist term is not used: w values in all, w − 2 with
-    ``norm_mean``.
+    of its values. The Nyquist term is not used: coefficients ``k < w/2`` only,
+    at most w values (w − 2 with ``norm_mean`` for even w, w − 1 for odd w).
     """
-    return window - 2 * int(bool(norm_mean))
+    below_nyquist = (window + 1) // 2  # k = 0 … ⌈w/2⌉ − 1
+    if norm_mean:
+        return 2 * (below_nyquist - 1)
+    return min(2 * below_nyquist, window)
 
 
 def check_word(word_length, alphabet_size, window, norm_mean):
@@ -108,7 +111,8 @@ def fourier_values(X, window, n_values, norm_mean):
     Returns
     -------
     values : ndarray of shape (n_series, n_timepoints - window + 1, n_values)
-        Real and imaginary parts interleaved, lowest frequency first.
+        Real and imaginary parts interleaved, lowest frequency first, the
+        imaginary parts negated (Schäfer's sign convention).
     """
     x = np.asarray(X, dtype=np.float64)
     x = x - x.mean(axis=1, keepdims=True)  # conditions the cumulative sums
@@ -142,19 +146,22 @@ def fourier_values(X, window, n_values, norm_mean):
     index = [(k - k0, imag) for k, imag in order]
     values = parts[:, :, [i for i, _ in index], [j for _, j in index]]
     values /= std[:, :, None]
+    # Schäfer's sign convention (conjugate: imaginary parts negated).
+    values[..., [imag == 1 for _, imag in order]] *= -1.0
     return values
 
 
 def learn_breakpoints(values, window, alphabet_size):
     """Equi-depth (multiple coefficient binning) breakpoints of each value.
 
-    As in Schäfer's reference implementation, the bins are learned on the
-    disjoint windows of the training series (starting at samples 0, w, 2w, …),
-    which are independent samples of the series' local shape. For each of the
-    ``n_values`` positions, the ``alphabet_size − 1`` breakpoints split that
-    position's values into bins of equal count: breakpoint ``a`` is the value at
-    rank ``⌊a·M / c⌋`` of the ``M`` sorted values. A value ``v`` gets symbol
-    ``#{breakpoints ≤ v}``.
+    As in Schäfer's reference implementation (``SFA.fitWindowing`` and
+    ``divideEquiDepthHistogram``): the bins are learned on the disjoint windows
+    of the training series (starting at samples 0, w, 2w, …); each value,
+    in the lower-bounding scale (÷ √w), is rounded to two decimals; for each
+    of the value positions, breakpoint ``a`` (1 … c − 1) is the sorted value
+    at 0-based rank ``⌈a·M/c⌉`` of the ``M`` values, or the next larger value
+    if it equals breakpoint ``a − 1`` (a breakpoint past the last value is
+    +inf). A value ``v`` gets symbol ``#{breakpoints ≤ v}``.
 
     Parameters
     ----------
@@ -167,10 +174,22 @@ def learn_breakpoints(values, window, alphabet_size):
     Returns
     -------
     breakpoints : ndarray of shape (n_values, alphabet_size - 1)
+        In the units of ``values`` (the rounding is undone).
     """
+    root = np.sqrt(window)
     flat = values[:, ::window].reshape(-1, values.shape[-1])
-    ranks = (np.arange(1, alphabet_size) * flat.shape[0]) // alphabet_size
-    return np.partition(flat, ranks, axis=0)[ranks].T.copy()
+    ordered = np.sort(np.round(flat / root * 100.0) / 100.0, axis=0)
+    n = ordered.shape[0]
+    breakpoints = np.full((ordered.shape[1], alphabet_size - 1), np.inf)
+    for i, column in enumerate(ordered.T):
+        previous = -np.inf
+        for a in range(1, alphabet_size):
+            after = int(np.searchsorted(column, previous, side="right"))
+            rank = max(int(np.ceil(a * n / alphabet_size)), after)
+            if rank >= n:
+                break
+            previous = breakpoints[i, a - 1] = column[rank]
+    return breakpoints * root
 
 
 def symbolize(values, breakpoints):
@@ -215,12 +234,14 @@ class SFA(TransformerMixin, BaseEstimator):
 
     Each window of ``window_size`` samples (stride 1) is normalised by its
     standard deviation (and, with ``norm_mean``, its mean), and its lowest
-    Fourier coefficients give ``word_length`` real values: the real and
-    imaginary parts of coefficients 1, 2, … (0, 1, … without ``norm_mean``;
-    the always-zero imaginary parts of the DC and Nyquist terms are skipped).
+    Fourier coefficients give ``word_length`` real values, laid out as in
+    Schäfer's code: ``Re X_0, Im X_0, Re X_1, Im X_1, …`` (``Im X_0`` is always
+    0, a constant symbol that still counts towards the length), starting at
+    ``X_1`` with ``norm_mean`` (the first coefficient is dropped).
     ``fit`` learns, for each value position separately, the equi-depth
     breakpoints over the disjoint windows of the training series (multiple
-    coefficient binning, MCB, as in Schäfer's implementation); each value is
+    coefficient binning, MCB, as in Schäfer's implementation, see
+    :func:`learn_breakpoints`); each value is
     then replaced by its bin, a symbol from an alphabet of ``alphabet_size``
     letters. The Fourier coefficients of all windows are
     computed at once (see :func:`fourier_values`), in float64 whatever the
