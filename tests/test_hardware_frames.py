@@ -67,9 +67,7 @@ def test_resync_after_corruption_and_gaps_reported():
     got = []
     for k in range(0, len(stream), 777):
         got += parser.feed(bytes(stream[k : k + 777]))
-    assert [f.seq for f in got] == [
-        i for i in range(60) if i not in bad or i == 59
-    ] or ([f.seq for f in got] == [i for i in range(60) if i not in bad])
+    assert [f.seq for f in got] == [i for i in range(60) if i not in bad]
     for f in got:
         np.testing.assert_array_equal(f.samples, waves[f.seq])
     trailing = 59 in bad  # a lost last frame has no successor to reveal the gap
@@ -141,3 +139,57 @@ def test_fuzz_mutated_stream_returns_only_intact_frames(flips, junk, step):
         np.testing.assert_array_equal(f.samples, waves[f.seq])
     intact = {i for i, f in enumerate(frames) if stream.find(f) >= 0}
     assert intact <= set(seqs)  # and every frame that survived is found
+
+
+def test_sensor_link_reports_waveforms_lost_with_their_reply():
+    from pdm2learn.hardware import Faults, RigEmulator, SensorLink
+
+    with RigEmulator("stock", faults=Faults(frame_drop=0.3), seed=0) as rig:
+        link = SensorLink(rig.sensor_port, timeout=0.3, trigger_timeout=0.3,
+                          retries=10)  # fmt: skip
+        link.open()
+        link.set_record_length(100)
+        waves = [link.acquire() for _ in range(20)]
+        link.close()
+    sent = {e["seq"]: e for e in rig.events("sensor_frame")}
+    dropped = {s for s, e in sent.items() if e["fault"] and e["kind"] == 1}
+    both = {s for s in dropped if sent[s + 1]["fault"]}  # reply lost as well
+    assert both, "the seed must drop a waveform together with its reply"
+    assert dropped <= {s for w in waves for s in w.lost}
+    for w in waves:
+        assert zlib.crc32(w.samples.tobytes()) == sent[w.seq]["crc"]
+
+
+def test_protocol_doc_examples_are_the_encoder_output():
+    from pathlib import Path
+
+    doc = (Path(__file__).parents[1] / "docs" / "protocol.md").read_text()
+    blocks = doc.split("## 5. Example", 1)[1].split("```")[1::2]
+    dumps = [bytes.fromhex(b) for b in blocks if b.strip()[:2] == "50"]
+    assert dumps == [
+        encode_frame(KIND_REPLY, 17, "ok rate=10000000", tag=5),
+        encode_frame(KIND_WAVEFORM, 18, [1, -2, 256], tag=6, t_trigger=1234567,
+                     fs_hz=10_000_000, n_average=4),
+    ]  # fmt: skip
+    assert zlib.crc32(b"123456789") == 0xCBF43926
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.tuples(st.integers(0, 3999), st.integers(1, 300)), max_size=6),
+    st.integers(1, 300),
+)
+def test_fuzz_bytes_dropped_from_the_stream(cuts, step):
+    waves, frames = _stream(8, n_samples=200)
+    stream = bytearray(b"".join(frames))
+    for pos, length in cuts:
+        del stream[pos : pos + length]
+    parser = FrameParser()
+    got = []
+    for k in range(0, len(stream), step):
+        got += parser.feed(bytes(stream[k : k + step]))
+    got += parser.feed(b"\0" * (2 * OVERHEAD + 400))  # flush a frame waited for
+    for f in got:
+        np.testing.assert_array_equal(f.samples, waves[f.seq])
+    intact = {i for i, f in enumerate(frames) if stream.find(f) >= 0}
+    assert intact <= {f.seq for f in got}

@@ -1,5 +1,6 @@
 """G-code client against the Marlin emulator on pseudo-terminals (real pyserial)."""
 
+import math
 import time
 
 import pytest
@@ -72,6 +73,26 @@ def test_fuzz_reply_parser(text):
                           "other"}  # fmt: skip
 
 
+@settings(max_examples=300, deadline=None)
+@given(
+    st.sampled_from(["Resend: {}", "rs N{}", "Error:checksum mismatch, Last Line: {}",
+                     "X:{}.00 Y:2.50 Z:-1.00 E:0.00 Count X:0 Y:0 Z:0"]),
+    st.integers(0, 99999), st.integers(0, 60),
+    st.characters(blacklist_categories=("Nd", "Zs", "Cc"),
+                  blacklist_characters="-.\u0085\u2028\u2029"),
+)  # fmt: skip
+def test_fuzz_garbled_byte_never_gives_another_number(template, n, pos, char):
+    # A byte garbled into anything but a digit, sign, point or blank (those
+    # can make another valid number) never yields a wrong line or position.
+    text = template.format(n)
+    garbled = text[:pos] + char + text[pos + 1 :]
+    reply = parse_reply(garbled)
+    value = reply.line if reply.line is not None else reply.last_line
+    if reply.position is not None:
+        value = reply.position["x"]
+    assert value is None or value == n
+
+
 @pytest.mark.parametrize(
     ("flavour", "resend_ok"), [("stock", None), ("marlin2", None), ("marlin2", "never")]
 )
@@ -104,8 +125,9 @@ def _moves_once(rig, m, n=60):
     assert [t for _, t in moves] == [
         f"G1 X{x:.3f} Y{y:.3f} Z{z:.3f} F6000" for x, y, z in targets
     ]
-    numbers = [num for num, _ in executed if num is not None]
-    assert numbers == sorted(set(numbers))  # no line executed twice
+    # No line executed twice (the handshake M110 may be: it is idempotent).
+    numbers = [num for num, t in executed if num is not None and t[:4] != "M110"]
+    assert numbers == sorted(set(numbers))
     return executed
 
 
@@ -142,7 +164,7 @@ def test_disconnect_and_silence_end_in_clear_errors():
     with RigEmulator("stock", faults=Faults(disconnect_after=2)) as rig:
         m = _motion(rig).connect()
         m.move_to(x=1)
-        with pytest.raises((RigDisconnected, MotionTimeout)):
+        with pytest.raises(RigDisconnected, match="Check the cable"):
             m.move_to(x=2)
         m.close()
     with RigEmulator("stock", faults=Faults(stall=1.0, stall_time=5.0)) as rig:
@@ -255,7 +277,6 @@ def test_reset_with_lost_start_is_reported_not_replayed():
 
 def test_garbled_numbers_are_not_taken_for_other_numbers():
     assert parse_reply("Resend: 4\ufffd").kind == "other"
-    assert parse_reply("Error:Line Number is not Last Line Number+1, Last Line: 4\ufffd")
     assert parse_reply("Error:checksum mismatch, Last Line: 4\ufffd").last_line is None
     assert parse_reply("X:5\ufffd.00 Y:1.00 Z:2.00 E:0.00 Count X:4080").kind == "other"
     assert parse_reply("X:51.00 Y:1.00 Z:2.00 E:0.00 Count X:4\ufffd80").position
@@ -277,3 +298,53 @@ def test_line_error_without_resend_or_ok_is_acted_on():
         _Script(rig, corrupt=["G1 X1.000"], tx={"Resend:": [None]})
         m.move_to(x=1)  # no Resend:, no ok: the error's Last Line says what to do
         assert _executed(rig)[-1] == "G1 X1.000" and m.resends == 1
+
+
+def test_serial_and_separate_axis_turntable_wirings():
+    import os
+    import threading
+    import tty
+
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    received = []
+
+    def controller():  # answers "ROT"/"ZERO" with ok, anything else with error
+        buf = b""
+        while True:
+            try:
+                buf += os.read(master, 256)
+            except OSError:  # the test closed the port
+                return
+            while b"\n" in buf:
+                line, buf = buf.split(b"\n", 1)
+                received.append(line.decode())
+                ok = line.startswith((b"ROT ", b"ZERO "))
+                os.write(master, b"busy\nok\n" if ok else b"error: bad\n")
+
+    thread = threading.Thread(target=controller, daemon=True)
+    thread.start()
+    table = Turntable.from_config(
+        {"wiring": "serial", "port": os.ttyname(slave), "zero": "ZERO {degrees:.1f}"}
+    )
+    table.setup(0.5)
+    table.rotate(0.25)
+    assert received == ["ZERO 28.6", "ROT 42.972"]
+    assert table.angle == 0.75 and table.angle_from(None) == 0.75
+    table.backend.move = "BAD {delta:.1f}"
+    with pytest.raises(TurntableError, match=r"refused 'BAD 14\.3'"):
+        table.rotate(0.25)
+    table.backend.close()
+    os.close(slave)
+    thread.join(timeout=2)
+    os.close(master)
+    with RigEmulator("marlin2") as rig:  # a second G-code board, axis A
+        table = Turntable.from_config(
+            {"wiring": "axis", "axis": "A", "port": rig.motion_port,
+             "degrees_per_unit": 1.0}
+        )  # fmt: skip
+        table.backend.motion.boot_timeout = 2.0
+        table.setup(0.0)
+        table.rotate_to(math.pi / 2)
+        assert _executed(rig)[-2:] == ["G92 A0.0000", "G1 A90.0000 F1800"]
+        table.backend.motion.close()

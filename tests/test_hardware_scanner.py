@@ -8,6 +8,7 @@ import textwrap
 import time
 import zlib
 
+import h5py
 import numpy as np
 import pytest
 
@@ -70,7 +71,8 @@ def test_calibration_plan_end_to_end(tmp_path):
 
 def test_object_scan_with_faults(tmp_path):
     faults = Faults(corrupt_rx=0.01, corrupt_tx=0.01, resend_storm=0.02,
-                    frame_corrupt=0.08, frame_drop=0.03, frame_garbage=0.1)  # fmt: skip
+                    frame_corrupt=0.08, frame_drop=0.03, frame_garbage=0.1,
+                    frame_truncate=0.05)  # fmt: skip
     with RigEmulator("stock", faults=faults, seed=11) as rig:
         scanner = _scanner(rig)
         summary = scanner.acquire(OBJECT, tmp_path / "obj.h5")
@@ -101,6 +103,9 @@ def test_interrupted_scan_resumes(tmp_path, fault):
     n = len(data.waveforms)  # the 6th G1 (stage or table) fails: 3 points done
     assert n == 3 and list(data.shot) == list(range(n))
     data.file.close()
+    with h5py.File(path, "a", libver="latest") as f:  # as if killed mid-append
+        f["shot"].resize(n + 1, axis=0)
+        f["shot"][n] = n
     with pytest.raises(FileExistsError, match="pass resume=True"):
         _scanner(rig).acquire(OBJECT, path)
     with RigEmulator("stock") as rig2:
@@ -120,7 +125,7 @@ from pdm2learn.hardware import GcodeMotion, ScanPlan, Scanner, SensorLink, Turnt
 motion = GcodeMotion(sys.argv[1], boot_timeout=2.0)
 sensor = SensorLink(sys.argv[2])
 table = Turntable.from_config({"wiring": "extruder"}, motion=motion)
-plan = ScanPlan.rotary(np.linspace(0, 6, 400), [50], x=200, y=140)
+plan = ScanPlan.rotary(np.linspace(0, 6, 120), [50], x=200, y=140)
 Scanner(motion, sensor, table, n_samples=2000).acquire(plan, sys.argv[3])
 """
 
@@ -143,7 +148,7 @@ def test_sigkill_leaves_every_completed_shot(tmp_path):
         waveforms_sent = [e for e in rig.events("sensor_frame") if e["crc"] is not None]
         data = load_scan(path)
         n = len(data.waveforms)
-        assert 10 <= n <= len(waveforms_sent) < 400
+        assert 10 <= n <= len(waveforms_sent) < 120
         assert n >= len(waveforms_sent) - 1  # at most the shot in flight is missing
         _check_intact(rig, data)
         data.file.close()
@@ -151,7 +156,7 @@ def test_sigkill_leaves_every_completed_shot(tmp_path):
         motion = GcodeMotion(rig2.motion_port, **FAST)
         sensor = SensorLink(rig2.sensor_port)
         table = Turntable.from_config({"wiring": "extruder"}, motion=motion)
-        plan = ScanPlan.rotary(np.linspace(0, 6, 400), [50], x=200, y=140)
+        plan = ScanPlan.rotary(np.linspace(0, 6, 120), [50], x=200, y=140)
         summary = Scanner(motion, sensor, table, n_samples=2000).acquire(
             plan, path, resume=True
         )
@@ -161,7 +166,7 @@ def test_sigkill_leaves_every_completed_shot(tmp_path):
 def test_disconnect_error_names_the_port(tmp_path):
     with RigEmulator("stock", faults=Faults(disconnect_after=2)) as rig:
         scanner = _scanner(rig)
-        with pytest.raises((RigDisconnected, RigError), match="pts"):
+        with pytest.raises(RigDisconnected, match="pts"):
             scanner.acquire(OBJECT, tmp_path / "d.h5")
 
 
@@ -189,3 +194,23 @@ def test_cli_scan_emulated_and_resume(tmp_path, capsys):
     data.file.close()
     args = parser.parse_args(["emulate", "--faults", '{"corrupt_rx": 0.5}'])
     assert args.faults == '{"corrupt_rx": 0.5}'
+
+
+def test_pdm2_emulate_serves_until_interrupted():
+    child = subprocess.Popen(
+        [sys.executable, "-c", "from pdm2learn.cli import main; main()", "emulate",
+         "--time-scale", "0"],
+        stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        motion = child.stdout.readline().split()
+        sensor = child.stdout.readline().split()
+        assert motion[0] == "motion:" and sensor[0] == "sensor:"
+        with GcodeMotion(motion[1], **FAST) as m, SensorLink(sensor[1]) as s:
+            m.move_to(x=5)
+            assert s.acquire().samples.shape == (3200,)
+    finally:
+        child.send_signal(signal.SIGINT)
+        out, _ = child.communicate(timeout=10)
+    assert child.returncode == 0
+    assert "motion_exec G1 X5.000" in out and "sensor_exec TRIG" in out

@@ -48,3 +48,30 @@ def test_errors(tmp_path):
         f["waveforms"] = np.zeros((1, 2))
     with pytest.raises(ValueError, match="is not a pdm2learn scan file"):
         load_scan(tmp_path / "other.h5")
+
+
+def test_failed_append_leaves_no_half_row(tmp_path):
+    path = tmp_path / "h.h5"
+    fields = {"shot": ("i8", ()), "waveforms": ("i2", (4,))}
+    with ScanWriter(path, fields, {}) as w:
+        w.append({"shot": 0, "waveforms": [1, 2, 3, 4]})
+        with pytest.raises(TypeError):  # a KeyboardInterrupt would land alike
+            w.append({"shot": 1, "waveforms": [1, 2]}, lost_frames=[5])
+        assert len(w) == 1
+    with h5py.File(path, "r") as f:
+        assert {len(ds) for ds in f.values()} == {0, 1}
+
+
+def test_reopen_drops_a_row_left_half_written(tmp_path):
+    path = tmp_path / "k.h5"
+    fields = {"shot": ("i8", ()), "waveforms": ("i2", (2,))}
+    with ScanWriter(path, fields, {}) as w:
+        w.append({"shot": 0, "waveforms": [1, 2]})
+    with h5py.File(path, "a", libver="latest") as f:  # killed inside append
+        f["shot"].resize(2, axis=0)
+        f["shot"][1] = 1
+    scan = load_scan(path)
+    assert len(scan.shot) == len(scan.waveforms) == 1
+    scan.file.close()
+    with ScanWriter.open(path) as w:
+        assert len(w) == 1 and list(w.column("shot")) == [0]

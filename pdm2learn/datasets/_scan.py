@@ -166,6 +166,7 @@ class ScanWriter:
         f.flush()
 
     def close(self):
+        """Flush and close the file (idempotent)."""
         if self._file:
             self._file.close()
 
@@ -208,14 +209,17 @@ class ScanWaveforms:
 
     @property
     def shape(self):
+        """``(n_shots, n_samples)``."""
         return self.raw.shape
 
     @property
     def ndim(self):
+        """2."""
         return self.raw.ndim
 
     @property
     def dtype(self):
+        """float64: what indexing returns."""
         return np.dtype(float)
 
     def __len__(self):
@@ -267,7 +271,7 @@ def load_scan(path):
     n = _n_rows(f)
     for name, ds in f.items():
         if name == "waveforms":
-            data.waveforms = ScanWaveforms(ds, attrs.get("waveform_scale", 1.0), n)
+            data.waveforms = ScanWaveforms(ds, attrs.get("waveform_scale", 1.0))
         else:
             values = ds[()] if name == "lost_frames" else ds[:n]
             if values.dtype.kind == "S":

@@ -166,12 +166,14 @@ def _emulate(args):
         signal.signal(sig, lambda *_: stop.set())
     with rig:
         print(f"motion: {rig.motion_port}\nsensor: {rig.sensor_port}", flush=True)
-        seen = 0
-        while not stop.wait(0.2):
-            for entry in rig.log[seen:]:
+        seen, stopped = 0, False
+        while not stopped:
+            stopped = stop.wait(0.2)
+            new = rig.log[seen:]
+            seen += len(new)
+            for entry in new:
                 if args.verbose or entry["event"] != "sensor_frame":
                     print(entry["event"], entry["text"], flush=True)
-            seen = len(rig.log)
     return 0
 
 

@@ -97,6 +97,9 @@ class Faults:
     frame_corrupt, frame_drop, frame_garbage : float
         Probability that a sensor frame has a byte flipped / is not sent / is
         preceded by junk bytes (including a partial sync word).
+    frame_truncate : float
+        Probability that a sensor frame loses 1–64 bytes at a random place
+        (bytes dropped on the link).
     """
 
     corrupt_rx: float = 0.0
@@ -110,6 +113,7 @@ class Faults:
     frame_corrupt: float = 0.0
     frame_drop: float = 0.0
     frame_garbage: float = 0.0
+    frame_truncate: float = 0.0
 
 
 @dataclass
@@ -521,10 +525,12 @@ class _SensorController(_Device):
         while b"\n" in self._rx and not self.closed:
             raw, _, rest = self._rx.partition(b"\n")
             self._rx = bytearray(rest)
-            self.command(raw.decode("latin-1").strip())
+            if len(raw) <= 64:  # longer lines are discarded (docs/protocol.md)
+                self.command(raw.decode("latin-1").strip())
 
     def send_frame(self, kind, payload, tag, **fields):
         frame = encode_frame(kind, self.seq, payload, tag=tag, **fields)
+        body = frame[36:-4]  # as meant to arrive, for the log's CRC
         faults, rng = self.rig.faults, self.rig.rng
         fault = None
         if rng.random() < faults.frame_garbage:
@@ -536,7 +542,10 @@ class _SensorController(_Device):
             i = int(rng.integers(len(frame)))
             frame = frame[:i] + bytes([frame[i] ^ 0x10]) + frame[i + 1 :]
             fault = "corrupted"
-        body = frame[36:-4]
+        elif faults.frame_truncate and rng.random() < faults.frame_truncate:
+            i = int(rng.integers(len(frame)))
+            frame = frame[:i] + frame[i + int(rng.integers(1, 65)) :]
+            fault = "truncated"
         self.rig.record(
             "sensor_frame", "", seq=self.seq, kind=kind, tag=tag, fault=fault,
             crc=zlib.crc32(body) if kind == KIND_WAVEFORM else None,
@@ -600,10 +609,11 @@ class _SensorController(_Device):
                 temperature=self.rig.temperature,
             )
         laser_period = 1.0 / self.rig.laser_rate
+        first_shot = time.monotonic() + armed * laser_period * self.rig.time_scale
         if not self.sleep(laser_period * (self.average + armed)):
             return
         distance = self.rig.distance()
-        t_trigger = round((time.monotonic() - self.booted) * 1e6)
+        t_trigger = round((first_shot - self.booted) * 1e6)  # µs, first shot
         wave = self._sensors[key].acquire(
             [distance], self.rig.scene.material, random_state=self.rig.noise_rng
         )[0]
@@ -747,6 +757,7 @@ class RigEmulator:
         self._sensor.close()
 
     def record(self, event, text, **fields):
+        """Append an event to :attr:`log` (thread-safe)."""
         entry = {"event": event, "text": text, "time": time.time(), **fields}
         with self._lock:
             self.log.append(entry)

@@ -134,7 +134,8 @@ class GcodeMotion:
     ``Resend:``/``rs`` answered from a history of sent lines whether or not an
     ``ok`` follows it (requests for lines never sent are ignored), per-command
     timeouts that end in :class:`MotionTimeout`, and a ``start`` line in the
-    middle of a session reported as :class:`BoardReset`. Works with the stock
+    middle of a session (or, if it was lost, a request for line 1) reported
+    as :class:`BoardReset`. Works with the stock
     Anycubic Chiron firmware (Marlin 1.1, no ``M115`` report, no ``busy:``) and
     with Marlin 2.1.
 
@@ -444,7 +445,7 @@ class GcodeMotion:
                 if asked > number + 1 or (
                     asked <= number and asked not in self._history
                 ):
-                    logger.info("ignoring request for line %s never sent", asked)
+                    logger.info("ignoring request for line %s: not sent", asked)
                     continue
                 if asked <= cursor:
                     requests[asked] = requests.get(asked, 0) + 1

@@ -45,7 +45,8 @@ class Shot:
     n_average : int
     clipped : bool
     lost_frames : tuple of int
-        Waveform frames lost (and re-acquired) for this shot.
+        Frames lost on the link while this shot was acquired (lost waveforms
+        were acquired again; see :attr:`Waveform.lost`).
     """
 
     shot: int

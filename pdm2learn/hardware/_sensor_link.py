@@ -44,9 +44,9 @@ class Waveform:
     clipped : bool
         The ADC clipped in at least one averaged shot.
     lost : tuple of int
-        Sequence numbers of waveform frames of this acquisition that were lost
-        (corrupted or dropped) before this one arrived; the acquisition was
-        repeated for each.
+        Sequence numbers of frames lost on the link (corrupted or dropped)
+        while this waveform was acquired, from the sequence gaps: lost
+        waveforms (the acquisition was repeated for each) and lost replies.
     """
 
     samples: np.ndarray
@@ -224,13 +224,19 @@ class SensorLink:
         timeout = self.trigger_timeout if timeout is None else timeout
         verb = "TRIG" if software_trigger else "ARM"
         lost = []
+        lost_before = self._parser.lost
         for _ in range(self.retries + 1):
             tag = self._send(verb)
-            result = self._wait_waveform(tag, timeout)
+            result = self._wait_waveform(verb, tag, timeout)
             if isinstance(result, Waveform):
-                return Waveform(**{**result.__dict__, "lost": tuple(lost)})
+                # A waveform lost with its reply shows only as a sequence gap.
+                n_new = self._parser.lost - lost_before
+                gaps = self._parser.missing[-n_new:] if n_new else []
+                lost = tuple(sorted(set(lost) | set(gaps)))
+                return Waveform(**{**result.__dict__, "lost": lost})
             if result is not None:
-                lost.append(result)
+                if result >= 0:
+                    lost.append(result)
                 logger.warning("waveform frame %d lost; acquiring again", result)
         raise SensorTimeout(
             f"no intact waveform in {self.retries + 1} tries of {timeout:g} s "
@@ -274,7 +280,7 @@ class SensorLink:
             self._other(frame)
         return None
 
-    def _wait_waveform(self, tag, timeout):
+    def _wait_waveform(self, verb, tag, timeout):
         """A Waveform, the seq of the lost waveform, or None on timeout."""
         deadline = time.monotonic() + timeout
         while (frame := self._next_frame(deadline)) is not None:
@@ -291,7 +297,7 @@ class SensorLink:
                     clipped=bool(frame.flags & FLAG_CLIPPED),
                 )
             elif frame.kind == KIND_REPLY:
-                self._check("TRIG", frame)
+                self._check(verb, frame)
                 # The reply follows its waveform: if it came alone, it was lost.
                 return int(_parse_fields(frame.text).get("seq", -1))
         return None

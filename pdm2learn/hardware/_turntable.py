@@ -160,6 +160,7 @@ class SerialTurntable:
         return None
 
     def close(self):
+        """Close the port (idempotent)."""
         if self._ser is not None:
             self._ser.close()
             self._ser = None
