@@ -27,8 +27,8 @@ import time
 import numpy as np
 import scipy
 import sklearn
-from sklearn.utils.validation import check_array
 
+from pdm2learn._validation import validate_for_transform
 from pdm2learn.datasets import make_ranging
 from pdm2learn.pipeline import make_ranging_pipeline
 from pdm2learn.preprocessing import BandPassFilter
@@ -206,14 +206,16 @@ def measure_latency(raw, distance, n_calls):
                 steps_dt = (t2 - t1, t3 - t2, t4 - t3, t5 - t4)
                 for name, dt in zip(parts, steps_dt, strict=True):
                     parts[name].append(dt)
-    # What scikit-learn's input validation alone costs (each step calls it once).
+    # What the steps' input validation alone costs (each step validates once).
     wide, narrow = raw[:1], np.zeros((1, 2))
     validation = []
     for _ in range(n_calls):
         t0 = time.perf_counter()
-        check_array(wide)
-        check_array(narrow, ensure_all_finite="allow-nan")
-        validation.append(2 * (time.perf_counter() - t0))
+        validate_for_transform(steps["bandpass"], wide)
+        validate_for_transform(steps["tof"], wide)
+        validate_for_transform(steps["rectify"], narrow, allow_nan=True)
+        validate_for_transform(steps["fusion"], narrow, allow_nan=True)
+        validation.append(time.perf_counter() - t0)
     medians = {k: float(np.median(v)) for k, v in parts.items()}
     return float(np.median(total)), medians, float(np.median(validation))
 
@@ -321,7 +323,7 @@ def main(argv=None):
     print(f"    {'Pipeline glue':<16} : {overhead * 1e3:7.3f} ms   (total - steps)")
     print(
         f"  of which scikit-learn input validation ~ {validation * 1e3:.3f} ms "
-        f"({validation / latency:.0%}; 4 x check_array, one per step)"
+        f"({validation / latency:.0%}; one validate_for_transform per step)"
     )
 
     # Summary.
