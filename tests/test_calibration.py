@@ -5,6 +5,7 @@ hidden ``v``, ``n`` and ``X_R`` (``data.truth``), compared with the estimates.
 """
 
 import pickle
+import time
 
 import numpy as np
 import pandas as pd
@@ -130,6 +131,42 @@ def test_half_turn_ambiguity_detected_and_resolved():
     assert not TurntableCalibrator().fit(two.points).ambiguous_
 
 
+def test_sense_of_rotation_against_the_prior():
+    # Regression: a turntable whose positive theta turns about -z. The sign of
+    # n used to be forced toward axis_prior, so with three angles the fit
+    # turned the wrong way (n 105° off, X_R 55 mm off). From three angles the
+    # data decide; from two the mirror solution fits equally and the prior
+    # (here given the right way) decides.
+    rig = CalibrationRig(n=(0.0007, -0.0022, -0.9999))
+    for seed in range(5):
+        three = rig.centers(angles=(0.0, np.pi / 2, np.pi), random_state=seed)
+        cal = TurntableCalibrator().fit(three)
+        assert np.degrees(np.arccos(cal.n_ @ rig.truth["n"])) < 0.5
+        assert perpendicular_error(cal.center_, rig.truth) < 0.05
+        two = rig.centers(angles=(0.0, np.pi / 2), random_state=seed)
+        cal = TurntableCalibrator(axis_prior=(0, 0, -1)).fit(two)
+        assert np.degrees(np.arccos(cal.n_ @ rig.truth["n"])) < 0.5
+        assert perpendicular_error(cal.center_, rig.truth) < 0.05
+
+
+def test_joint_fit_of_ten_thousand_points_under_a_second():
+    rig = CalibrationRig()
+    big = rig.centers(
+        angles=np.linspace(0, 2 * np.pi, 10, endpoint=False),
+        edge_rows=1000,
+        row_spacing=0.01,
+        random_state=0,
+    )
+    assert len(big) > 10_000
+    elapsed = []
+    for _ in range(2):  # the best of two, against a busy machine
+        start = time.perf_counter()
+        cal = TurntableCalibrator().fit(big)
+        elapsed.append(time.perf_counter() - start)
+    assert min(elapsed) < 1.0
+    assert angle_deg(cal.n_, rig.truth["n"]) < 0.05
+
+
 @pytest.mark.parametrize("theta", [np.pi / 2, np.pi / 6])
 def test_other_rotation_angles(theta):
     results = []
@@ -235,6 +272,12 @@ def test_degenerate_input_is_named():
         (pd.concat([tips, edges.groupby("frame").head(1)]), "two distinct"),
         (points.drop(columns="kind"), "'kind' column"),
         (points.drop(columns="sy"), "lacks column"),
+        # Regressions: these used to return a garbage v or n without a word.
+        (pd.concat([tips.assign(sx=1.0, sy=2.0, sz=3.0), edges]), "do not move"),
+        (
+            CalibrationRig().centers(row_spacing=0.0, random_state=0),
+            "do not extend along a line",
+        ),
     ]
     for table, message in cases:
         with pytest.raises(ValueError, match=message):

@@ -36,6 +36,17 @@ def tip_rows(points, what="centre-point table"):
             "direction v is not observable: move the sensor along Y between tip "
             "frames so that d changes (the paper spans about 6 mm)."
         )
+    stage = tips[list(STAGE)].to_numpy(float)
+    travel = np.linalg.svd(stage - stage.mean(axis=0), compute_uv=False)[0]
+    ratio = travel / np.linalg.norm(tips["d"] - tips["d"].mean())
+    if not 0.5 < ratio < 2.0:
+        raise ValueError(
+            "The tip frames' stage positions S_c do not move with their depth "
+            f"readings d_c (stage travel / depth change = {ratio:.3g}, expected "
+            "about 1 since S_c + d_c v is the fixed tip): the beam direction v "
+            "is not observable. Check that the stage moved between tip frames "
+            "and that stage and depth are both in mm."
+        )
     return tips
 
 

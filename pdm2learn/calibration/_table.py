@@ -52,8 +52,6 @@ def check_table(table, columns, what, kind=None):
     table = table.reset_index(drop=True)
     optional = [c for c in (*VARIANCES, "var_theta") if c in table.columns]
     for column in list(columns) + optional:
-        if column in ("kind",):
-            continue
         values = pd.to_numeric(table[column], errors="coerce").to_numpy(float)
         bad = ~np.isfinite(values)
         if bad.any():

@@ -33,6 +33,7 @@ THETA_STD = float(np.deg2rad(0.05))  # rad, the turntable's precision
 EDGE_COLUMNS = ("frame", "theta", "d", *STAGE)
 _MIN_HALF_SINE = 1e-3  # |sin(Δθ/2)| below this a pair carries no rotation
 _NEAR_HALF_TURN = 0.02  # |cos(Δθ/2)| below this a pair is a half turn
+_LINE_SPREAD = 0.2  # singular-value ratio above which edge points are no line
 _PARALLEL = np.deg2rad(5.0)  # filament this close to the axis: θ = π ambiguity
 
 
@@ -79,6 +80,13 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
     turntable's axis is near vertical) and reported in ``alternative_``; a
     second rotation angle (e.g. π/2) or a tilted filament removes it.
 
+    **Sense of rotation.** With edge frames at two angles only, the edge lines
+    are fitted equally well by the mirror solution that turns the other way
+    (about ``≈ −n``, centre reflected across the two lines), so
+    ``axis_prior`` fixes which way the turntable turns. From three or more
+    angles the data decide: the candidate axis whose point-on-line conditions
+    fit best is kept, whatever the prior's sign.
+
     Parameters
     ----------
     refine : bool, default=True
@@ -89,8 +97,9 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
     center_z : float, default=0.0
         Stage-frame ``z`` in mm of the plane that fixes the gauge of ``X_R``.
     axis_prior : tuple of float, default=(0.0, 0.0, 1.0)
-        Approximate turntable axis; selects the sign of ``n`` and the root of
-        the unit-norm condition.
+        Approximate turntable axis, right-handed with ``theta``; breaks the
+        ties the data leave (the sign of ``n`` from two edge angles, the
+        half-turn second solution).
     stage_std : float, default=0.01
         Stage-position standard deviation in mm per coordinate of a centre
         point, where the table has no ``var_sx``/``var_sy``/``var_sz``.
@@ -124,6 +133,8 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
         That second solution (``"n"``, ``"center"``) when ``ambiguous_``.
     cost_ : float or None
         Half the sum of squared whitened residuals of the joint fit.
+    n_edge_frames_ : int
+        Number of edge frames used.
 
     Examples
     --------
@@ -195,14 +206,8 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
         edges = _edge_rows(points)
         v = linear_beam_direction(tips)
         frames = _edge_frames(edges, v, radius, prior)
-        n, pairs = _linear_axis(frames, prior)
-        if abs(n[2]) < 0.1:
-            raise ValueError(
-                "The estimated turntable axis is nearly horizontal, so the gauge "
-                "'axis crosses z = center_z' cannot fix X_R; check the frames' "
-                "theta readings and the edge scans."
-            )
-        center = _linear_center(frames, pairs, n, center_z)
+        candidates, pairs = _linear_axis(frames)
+        n, center = _best_axis(frames, pairs, candidates, prior, center_z)
         self.linear_ = {"v": v, "n": n, "center": center}
         self.ambiguous_, self.alternative_ = _half_turn_alternative(frames, pairs, n)
         self.tip_ = observed(tips, v).mean(axis=0)
@@ -310,15 +315,21 @@ def _edge_frames(edges, v, radius, prior):
                 f"Edge frame {frame} needs at least two distinct edge centre points "
                 "to define the filament line; scan more rows of the filament."
             )
+        spread = np.linalg.svd(xyz - xyz.mean(axis=0), compute_uv=False)
+        if len(spread) > 1 and spread[1] > _LINE_SPREAD * spread[0]:
+            raise ValueError(
+                f"Edge frame {frame}'s centre points do not extend along a line "
+                "(their spread across the best line is comparable to the spread "
+                "along it), so they do not define the filament direction; scan "
+                "rows at several heights along the filament."
+            )
         direction = fit_line(xyz)[0]
         if reference is None:
             sign = np.sign(direction @ prior) or 1.0
             reference = sign * direction
         direction = direction if direction @ reference >= 0 else -direction
         xyz = xyz + _viewing_offset(v, direction, radius)
-        frames.append(
-            _Frame(frame, theta[0], table, xyz, direction, xyz.mean(axis=0))
-        )
+        frames.append(_Frame(frame, theta[0], table, xyz, direction, xyz.mean(axis=0)))
     return frames
 
 
@@ -338,8 +349,13 @@ def _pairs(frames):
     return pairs
 
 
-def _linear_axis(frames, prior):
-    """``n`` from the Cayley form of eq. 10, stacked over frame pairs."""
+def _linear_axis(frames):
+    """Candidate ``n`` from the Cayley form of eq. 10, stacked over frame pairs.
+
+    The unit-norm condition has two roots. For a filament near the axis they
+    are close to ``±n``: the edge directions alone do not tell which way the
+    turntable turns, the edge positions do (see :func:`_best_axis`).
+    """
     pairs = _pairs(frames)
     rows = []
     for i, k, half in pairs:
@@ -349,7 +365,7 @@ def _linear_axis(frames, prior):
     basis = np.linalg.svd(np.vstack(rows))[2][-2:].T  # two least singular vectors
     top, last = basis[:3], basis[3]
     if np.linalg.norm(last) < 1e-12:
-        n = unit(top[:, 1])
+        candidates = unit(np.array([top[:, 1], -top[:, 1]]))
     else:
         c0 = last / (last @ last)
         along = np.array([-last[1], last[0]])
@@ -361,12 +377,42 @@ def _linear_axis(frames, prior):
         else:
             roots = (-b + np.array([1.0, -1.0]) * np.sqrt(disc)) / (2 * a)
         candidates = unit(p + roots[:, None] * u)
-        n = candidates[np.argmax(np.abs(candidates @ prior))]
-    return (n if n @ prior >= 0 else -n), pairs
+    return candidates, pairs
+
+
+def _best_axis(frames, pairs, candidates, prior, center_z):
+    """The candidate axis whose point-on-line conditions fit best, and its ``X_R``.
+
+    A root turning the wrong way maps the edge lines millimetres off; only
+    exact half turns, where ``R(n, π) = R(−n, π)``, leave a tie, which the
+    axis nearest ``prior`` breaks.
+    """
+    candidates = [n for n in candidates if abs(n[2]) >= 0.1]
+    if not candidates:
+        raise ValueError(
+            "The estimated turntable axis is nearly horizontal, so the gauge "
+            "'axis crosses z = center_z' cannot fix X_R; check the frames' "
+            "theta readings and the edge scans."
+        )
+    fits = [_linear_center(frames, pairs, n, center_z) for n in candidates]
+    residuals = np.array([residual for _, residual in fits])
+    if not np.isfinite(residuals.min()):
+        raise ValueError(
+            "The edge lines do not fix the turntable centre (collinear edge "
+            "points, or a filament on the rotation axis); place the filament "
+            "away from the turntable centre."
+        )
+    tied = np.flatnonzero(residuals <= residuals.min() * (1 + 1e-6) + 1e-12)
+    best = tied[np.argmax([candidates[j] @ prior for j in tied])]
+    return candidates[best], fits[best][0]
 
 
 def _linear_center(frames, pairs, n, center_z):
-    """``X_R`` (gauge ``z = center_z``) from the point-on-line conditions, eq. 11."""
+    """``X_R`` (gauge ``z = center_z``) from the point-on-line conditions, eq. 11.
+
+    Returns the centre and the RMS residual of the conditions in mm
+    (``(None, inf)`` when they do not fix the centre).
+    """
     lhs, rhs = [], []
     for i, k, half in pairs:
         r = rotation(n, 2 * half)
@@ -380,13 +426,10 @@ def _linear_center(frames, pairs, n, center_z):
     rhs = rhs - lhs[:, 2] * center_z
     singular = np.linalg.svd(lhs[:, :2], compute_uv=False)
     if singular[-1] < 1e-9 * max(singular[0], 1.0):
-        raise ValueError(
-            "The edge lines do not fix the turntable centre (collinear edge "
-            "points, or a filament on the rotation axis); place the filament "
-            "away from the turntable centre."
-        )
+        return None, np.inf
     xy = np.linalg.lstsq(lhs[:, :2], rhs, rcond=None)[0]
-    return np.array([xy[0], xy[1], center_z])
+    residual = np.sqrt(np.mean((lhs[:, :2] @ xy - rhs) ** 2))
+    return np.array([xy[0], xy[1], center_z]), residual
 
 
 def _half_turn_alternative(frames, pairs, n):
@@ -440,9 +483,7 @@ class _JointFit:
         self.p0 = center + back @ (first.centroid - center)
         self.eq = np.column_stack(tangent_basis(self.q0))
         # Fixed helper axis per frame for a smooth normal-plane basis.
-        self.helper = np.eye(3)[
-            [np.argmin(np.abs(f.direction)) for f in frames]
-        ]
+        self.helper = np.eye(3)[[np.argmin(np.abs(f.direction)) for f in frames]]
 
     def _unpack(self, p):
         v = unit(self.v0 + self.ev @ p[0:2])
