@@ -3,7 +3,11 @@
 import numbers
 
 import numpy as np
-from sklearn.utils.validation import validate_data
+from sklearn.utils.validation import (
+    _check_feature_names,
+    _check_n_features,
+    validate_data,
+)
 
 __all__ = ["check_fs", "squeeze_channel", "validate_for_transform"]
 
@@ -54,7 +58,8 @@ def validate_for_transform(estimator, X, *, allow_nan=False, **check_params):
     scikit-learn's array checks cost about 0.15 ms a call, a large share of a
     single shot's latency budget across four pipeline steps. A 2-D float
     ``ndarray`` that already passes them (non-empty; finite, or NaN allowed
-    when ``allow_nan``) only has its feature count and names checked; any other
+    when ``allow_nan``) only has its feature count and names checked, as
+    ``validate_data`` checks them; any other
     input gets the full checks, with their messages.
     """
     if (
@@ -64,7 +69,13 @@ def validate_for_transform(estimator, X, *, allow_nan=False, **check_params):
         and X.size > 0
         and (not np.isinf(X).any() if allow_nan else np.isfinite(X).all())
     ):
-        return validate_data(estimator, X, reset=False, skip_check_array=True)
+        # What validate_data(..., skip_check_array=True) checks, without its
+        # dataframe detection (≈ 45 µs): a bare ndarray has no feature names, so
+        # the names check can only warn, and only if fit saw names.
+        if getattr(estimator, "feature_names_in_", None) is not None:
+            _check_feature_names(estimator, X, reset=False)
+        _check_n_features(estimator, X, reset=False)
+        return X
     return validate_data(
         estimator,
         X,

@@ -178,3 +178,25 @@ def test_average_shots_group_mismatch_raises(groups):
         match=r"groups must have one label per waveform: got .* labels for 3",
     ):
         average_shots(X, groups)
+
+
+@pytest.mark.parametrize("kernel", ["compiled", "public"])
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_bandpass_equals_sosfiltfilt_with_either_sosfilt(monkeypatch, kernel, dtype):
+    # The filter calls scipy's private sosfilt kernel when it exists and the
+    # public sosfilt otherwise; both must give sosfiltfilt's result, for one
+    # waveform and many, and for records shorter than the default padding.
+    from scipy import signal
+
+    from pdm2learn.preprocessing import _bandpass
+
+    if kernel == "public":
+        monkeypatch.setattr(_bandpass, "_sosfilt_kernel", None)
+    X = np.random.default_rng(0).normal(size=(3, 500)).astype(dtype)
+    for rows in (X, X[:1], X[:, :5]):
+        bandpass = BandPassFilter(fs=10e6).fit(rows)
+        padlen = min(3 * (2 * len(bandpass.sos_) + 1), rows.shape[1] - 1)
+        expected = signal.sosfiltfilt(bandpass.sos_, rows, axis=-1, padlen=padlen)
+        out = bandpass.transform(rows)
+        assert out.dtype == dtype
+        np.testing.assert_array_equal(out, expected.astype(dtype))

@@ -102,17 +102,21 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
             Inverse-variance weighted distance in mm; ``NaN`` where no modality
             responded.
         """
-        check_is_fitted(self)
+        check_is_fitted(self, "variances_")  # named: no attribute scan
         X = validate_for_transform(self, X, allow_nan=True)
         # Precisions relative to the best modality, in [0, 1]: 1 / variance
         # overflows the weighted sum for a modality that was exact in training
         # (its variance is floored at the smallest float).
-        precision = np.min(self.variances_) / self.variances_
-        weights = np.where(np.isfinite(X), precision, 0.0)
+        precision = self.variances_.min() / self.variances_
+        observed = np.isfinite(X)
+        weights = np.where(observed, precision, 0.0)
         total = weights.sum(axis=1)
+        # Missing readings weigh 0 and are zeroed, so a plain sum does what
+        # nansum(weights * nan_to_num(X)) did, at a fraction of its cost per shot.
         with np.errstate(invalid="ignore", divide="ignore"):
-            fused = np.nansum(weights * np.nan_to_num(X), axis=1) / total
-        return np.where(total > 0, fused, np.nan)
+            fused = (weights * np.where(observed, X, 0.0)).sum(axis=1) / total
+        fused[~(total > 0)] = np.nan
+        return fused
 
     def transform(self, X):
         """The modalities and their fusion side by side.

@@ -100,7 +100,7 @@ class BandPassFilter(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         -------
         X_filtered : ndarray of the same shape and floating dtype as ``X``
         """
-        check_is_fitted(self)
+        check_is_fitted(self, ("sos_", "zi_"))  # named: no attribute scan
         X = X if hasattr(X, "ndim") else np.asarray(X)
         three_d = X.ndim == 3
         X = validate_for_transform(
@@ -127,15 +127,56 @@ def _filtfilt(sos, zi, x):
     # (joblib.load(..., mmap_mode="r")) would fail with "buffer source array is
     # read-only". The copy is a few dozen numbers.
     sos = np.array(sos, dtype=np.float64)
+    n, length = x.shape
     # The default edge padding is longer than tiny inputs allow.
-    pad = min(3 * (2 * len(sos) + 1), x.shape[1] - 1)
+    pad = min(3 * (2 * len(sos) + 1), length - 1)
+    # The padded signal is built in place, in the float64 that sosfilt would
+    # cast it to; the edges are computed in x's own dtype, as sosfiltfilt does.
+    y = np.empty((n, length + 2 * pad), dtype=np.float64)
+    y[:, pad : pad + length] = x
     if pad > 0:
-        left = 2 * x[:, :1] - x[:, pad:0:-1]
-        right = 2 * x[:, -1:] - x[:, -2 : -pad - 2 : -1]
-        x = np.concatenate([left, x, right], axis=1)
-    # Initial state of each section for each waveform: (sections, n, 2).
-    y, _ = signal.sosfilt(sos, x, axis=1, zi=zi[:, None, :] * x[None, :, :1])
-    y = y[:, ::-1]
-    y, _ = signal.sosfilt(sos, y, axis=1, zi=zi[:, None, :] * y[None, :, :1])
-    y = y[:, ::-1]
-    return y[:, pad : y.shape[1] - pad] if pad > 0 else y
+        np.subtract(2 * x[:, :1], x[:, pad:0:-1], out=y[:, :pad])
+        np.subtract(2 * x[:, -1:], x[:, -2 : -pad - 2 : -1], out=y[:, pad + length :])
+    _sosfilt_rows(sos, y, zi[None, :, :] * y[:, :1, None])
+    y = np.ascontiguousarray(y[:, ::-1])  # the backward pass runs on a copy
+    _sosfilt_rows(sos, y, zi[None, :, :] * y[:, :1, None])
+    return y[:, ::-1][:, pad : pad + length]
+
+
+def _sosfilt_rows(sos, y, state):
+    """``scipy.signal.sosfilt`` along the rows of ``y``, in place.
+
+    ``y`` is C-contiguous float64 of shape (n, n_samples) and ``state`` the
+    initial conditions of shape (n, n_sections, 2). On one waveform the public
+    function's argument handling costs twice its filtering, so the compiled
+    kernel behind it is called directly when this scipy has it.
+    """
+    if _sosfilt_kernel is not None:
+        _sosfilt_kernel(sos, y, state)
+    else:
+        y[...], _ = signal.sosfilt(sos, y, axis=1, zi=state.transpose(1, 0, 2))
+
+
+def _private_sosfilt_kernel():
+    """scipy's compiled sosfilt kernel, if this scipy has it and it behaves.
+
+    It is private to scipy (the kernel of ``signal.sosfilt`` since 1.2), so it
+    is used only after checking it against the public function on a small
+    signal; any change of name, signature or meaning falls back to the public
+    path.
+    """
+    try:
+        from scipy.signal._sosfilt import _sosfilt as kernel
+
+        sos = signal.butter(2, [0.1, 0.3], btype="bandpass", output="sos")
+        x = np.random.default_rng(0).standard_normal((2, 32))
+        state = np.ones((2, len(sos), 2))
+        expected, _ = signal.sosfilt(sos, x, axis=1, zi=state.transpose(1, 0, 2))
+        got = x.copy()
+        kernel(sos, got, state.copy())
+        return kernel if np.array_equal(got, expected) else None
+    except Exception:  # any failure at all means: do not use it
+        return None
+
+
+_sosfilt_kernel = _private_sosfilt_kernel()

@@ -137,11 +137,13 @@ class PolynomialRectifier(TransformerMixin, BaseEstimator):
         d : ndarray of shape (n_samples, n_modalities)
             Distance in mm per modality.
         """
-        check_is_fitted(self)
+        check_is_fitted(self, "coef_")  # named: no attribute scan
         X = validate_for_transform(self, X, allow_nan=True)
-        out = np.empty_like(X, dtype=float)
-        for j, coef in enumerate(self.coef_):
-            out[:, j] = np.polyval(coef, X[:, j])
+        # np.polyval's Horner scheme run on all columns at once, term by term:
+        # the same arithmetic per element, one ufunc pair per power.
+        out = np.zeros_like(X)
+        for coef in self.coef_.T:
+            out = out * X + coef
         return out
 
     def get_feature_names_out(self, input_features=None):

@@ -274,7 +274,8 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
         return pd.DataFrame(self._estimate(X))
 
     def _estimate(self, X):
-        check_is_fitted(self)
+        # Named attributes spare check_is_fitted its scan of every attribute.
+        check_is_fitted(self, "_kernels")
         waveforms = validate_for_transform(
             self, squeeze_channel(X), dtype=[np.float64, np.float32]
         )
@@ -328,8 +329,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
                 )
             lag, quality, snr = kernel.correlate(waveforms, self.subsample, allowed)
             arrival = (start + lag + self.reference_points_[modality]) / fs
-            detected = snr >= self.min_snr
-            arrival = np.where(detected, arrival, np.nan)
+            arrival[~(snr >= self.min_snr)] = np.nan  # not detected
             if modality == "oa":
                 oa_arrival = arrival
             out[f"tof_{modality}"] = arrival / k
@@ -399,6 +399,11 @@ class _Kernel(NamedTuple):
     spectrum: np.ndarray  # analytic-signal filter: conj(template spectrum) × gain
     half_period: int  # half a carrier cycle, in samples
     noise_gain: float  # correlation noise / waveform noise
+    # Index offsets used on every call, made once here: a single shot's
+    # correlation costs little more than the fixed cost of its numpy calls.
+    lags: np.ndarray  # 0 .. n_lags - 1
+    cycle: np.ndarray  # -half_period .. half_period
+    taps: np.ndarray  # 0 .. template size - 1
 
     @classmethod
     def build(cls, template, start, stop, noise_gain):
@@ -412,8 +417,20 @@ class _Kernel(NamedTuple):
         spectrum[1:] *= 2.0
         if n_fft % 2 == 0:
             spectrum[-1] *= 0.5
-        half_period = _carrier_half_period(template)
-        return cls(start, stop, template, n_fft, spectrum, half_period, noise_gain)
+        h = _carrier_half_period(template)
+        m = template.size
+        return cls(
+            start,
+            stop,
+            template,
+            n_fft,
+            spectrum,
+            h,
+            noise_gain,
+            lags=np.arange(stop - start - m + 1),
+            cycle=np.arange(-h, h + 1),
+            taps=np.arange(m),
+        )
 
     def correlate(self, waveforms, subsample, allowed=None):
         """Locate the reference pulse in each waveform's window.
@@ -422,34 +439,41 @@ class _Kernel(NamedTuple):
         start to the template's first sample), the normalised correlation and
         the matched-filter SNR in dB.
         """
-        segment = np.asarray(waveforms[:, self.start : self.stop], dtype=np.float32)
-        n, length = segment.shape
-        m = self.template.size
-        n_lags = length - m + 1
+        window = waveforms[:, self.start : self.stop]
+        n, length = window.shape
+        n_lags = length - self.template.size + 1
+        last = n_lags - 1
         # Correlation as a product of spectra; its analytic signal (positive
         # frequencies doubled) gives the carrier (real part) and envelope (modulus).
-        spectrum = fft.rfft(segment, self.n_fft, axis=1)
-        spectrum *= self.spectrum
-        analytic = fft.ifft(spectrum, self.n_fft, axis=1, overwrite_x=True)[:, :n_lags]
+        # Both transforms get inputs already zero-padded to n_fft, written here
+        # once, rather than padded by a copy inside scipy.fft.
+        padded = np.zeros((n, self.n_fft), dtype=np.float32)
+        padded[:, :length] = window
+        segment = padded[:, :length]
+        spectrum = np.zeros((n, self.n_fft), dtype=np.complex64)
+        half = spectrum[:, : self.spectrum.size]
+        np.multiply(fft.rfft(padded, axis=1), self.spectrum, out=half)
+        analytic = fft.ifft(spectrum, axis=1, overwrite_x=True)[:, :n_lags]
         carrier = analytic.real
         envelope = np.abs(analytic)
         if allowed is not None:
             lo, hi = allowed
-            lags = np.arange(n_lags)
-            outside = (lags < lo[:, None]) | (lags > hi[:, None])
-            envelope[outside] = -1.0
+            envelope[(self.lags < lo[:, None]) | (self.lags > hi[:, None])] = -1.0
         rows = np.arange(n)
-        coarse = np.argmax(envelope, axis=1)
-        # The carrier maximum of the cycle under the envelope peak.
+        column = rows[:, None]
+        # The carrier maximum of the cycle under the envelope peak. Indices are
+        # clamped to the lags with maximum/minimum (np.clip's wrapper costs more).
+        around = envelope.argmax(axis=1)[:, None] + self.cycle
+        np.minimum(np.maximum(around, 0, out=around), last, out=around)
+        peak = around[rows, carrier[column, around].argmax(axis=1)]
         h = self.half_period
-        around = np.clip(coarse[:, None] + np.arange(-h, h + 1), 0, n_lags - 1)
-        peak = around[rows, np.argmax(carrier[rows[:, None], around], axis=1)]
-        neighbours = np.clip(peak[:, None] + np.arange(-1, 2), 0, n_lags - 1)
-        left, centre, right = carrier[rows[:, None], neighbours].T.astype(np.float64)
-        inner = (peak > 0) & (peak < n_lags - 1)
-        offset = np.where(inner, refine_peak(left, centre, right, subsample), 0.0)
+        neighbours = peak[:, None] + self.cycle[h - 1 : h + 2]  # -1, 0, 1
+        np.minimum(np.maximum(neighbours, 0, out=neighbours), last, out=neighbours)
+        left, centre, right = carrier[column, neighbours].T.astype(np.float64)
+        offset = refine_peak(left, centre, right, subsample)
+        offset[(peak == 0) | (peak == last)] = 0.0  # no neighbour on one side
         # Pulse energy at the chosen lag, for the normalised correlation.
-        gather = segment[rows[:, None], peak[:, None] + np.arange(m)]
+        gather = segment[column, peak[:, None] + self.taps]
         local = np.sqrt(np.einsum("ij,ij->i", gather, gather, dtype=np.float64))
         # Noise left in the window once the matched pulse is projected out,
         # scaled to the correlation's noise floor by the gain measured in fit.
@@ -457,8 +481,13 @@ class _Kernel(NamedTuple):
         energy = np.einsum("ij,ij->i", segment, segment, dtype=np.float64)
         noise = np.sqrt(np.maximum(energy - centre**2, 0.0) / max(length - 1, 1))
         with np.errstate(divide="ignore", invalid="ignore"):
-            quality = np.where(local > 0, centre / local, 0.0)
-            floor = self.noise_gain * noise
-            snr = 20 * np.log10(np.maximum(centre, 0.0) / floor)
-        snr = np.nan_to_num(snr, nan=-np.inf, posinf=np.inf)
+            quality = centre / local
+            ratio = np.maximum(centre, 0.0) / (self.noise_gain * noise)
+            snr = 20 * np.log10(ratio)
+        quality[~(local > 0)] = 0.0
+        # A zero ratio (no positive peak) is the most negative float and an
+        # undefined one (0 / 0) is -inf, as np.nan_to_num(nan=-inf) made them.
+        if not (ratio > 0).all():
+            snr[ratio == 0] = np.finfo(float).min
+            snr[np.isnan(ratio)] = -np.inf
         return peak + offset, quality, snr
