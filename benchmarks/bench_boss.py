@@ -2,26 +2,34 @@
 
 Every (implementation, dataset) pair runs in a fresh Python process, so the
 first fit pays what a user's first call pays (imports are done before the
-clock starts; numba JIT compilation is not). Measured per run: the first fit,
-a second fit (warm), predict, accuracy on the official test split, and the
-peak resident memory of the process above its level just before the first
-fit. Datasets: the UCR sets shipped inside the sktime package (GunPoint,
-ArrowHead, ItalyPowerDemand; read locally, nothing downloaded) and a synthetic
-200 × 427 six-class set. All with ``n_jobs=1`` unless the row says otherwise
-(pdm2learn-n_jobs=2: threads over window lengths, side by side with n_jobs=1).
+clock starts; numba JIT compilation is not). Each run gets an empty numba
+on-disk cache (``NUMBA_CACHE_DIR``), so that aeon's and sktime's first call
+compiles as after a fresh install; ``--numba-cache shared`` keeps numba's
+usual cache instead (warm once anything has run them on the machine).
+Measured per run: the first fit, a second fit (warm), predict, accuracy on
+the official test split, and the peak resident memory of the process above
+its level just before the first fit. Datasets: the UCR sets shipped inside
+the sktime package (GunPoint, ArrowHead, ItalyPowerDemand; read locally,
+nothing downloaded) and a synthetic 200 × 427 six-class set. All with
+``n_jobs=1`` unless the row says otherwise (pdm2learn-n_jobs=2: threads over
+window lengths, side by side with n_jobs=1).
 
 Run::
 
     .venv/bin/python benchmarks/bench_boss.py           # everything (minutes)
     .venv/bin/python benchmarks/bench_boss.py --quick   # ours + aeon, two sets
+    .venv/bin/python benchmarks/bench_boss.py --datasets ArrowHead \
+        --implementations pdm2learn aeon                # a selection
 """
 
 import argparse
 import json
+import os
 import pathlib
 import resource
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -121,14 +129,20 @@ def worker(implementation, name):
     )
 
 
-def _run(implementation, name, timeout):
+def _run(implementation, name, timeout, numba_cache="fresh"):
     command = [sys.executable, __file__, "--worker", implementation, name]
-    try:
-        done = subprocess.run(
-            command, capture_output=True, text=True, timeout=timeout, check=False
-        )
-    except subprocess.TimeoutExpired:
-        return {"error": f"timeout > {timeout} s"}
+    env = dict(os.environ)
+    with tempfile.TemporaryDirectory() as cache:
+        if numba_cache == "fresh":
+            # An empty on-disk numba cache: the first call compiles, as right
+            # after installing aeon/sktime (numba's cache=True otherwise keeps
+            # the machine code of earlier runs in the package's __pycache__).
+            env["NUMBA_CACHE_DIR"] = cache
+        try:
+            done = subprocess.run(command, capture_output=True, text=True,
+                                  timeout=timeout, check=False, env=env)  # fmt: skip
+        except subprocess.TimeoutExpired:
+            return {"error": f"timeout > {timeout} s"}
     lines = [line for line in done.stdout.splitlines() if line.startswith("{")]
     if done.returncode != 0 or not lines:
         last = (done.stderr.strip().splitlines() or ["no output"])[-1]
@@ -141,12 +155,27 @@ def main():
     parser.add_argument("--worker", nargs=2, metavar=("IMPL", "DATASET"))
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--timeout", type=float, default=900.0)
+    parser.add_argument("--datasets", nargs="+", choices=DATASETS)
+    parser.add_argument(
+        "--implementations", nargs="+", choices=IMPLEMENTATIONS,
+        help="pdm2learn (the speed-up reference) is always run",
+    )  # fmt: skip
+    parser.add_argument(
+        "--numba-cache", choices=("fresh", "shared"), default="fresh",
+        help="fresh: an empty NUMBA_CACHE_DIR per run (first call compiles); "
+        "shared: numba's usual on-disk cache, warm after earlier runs",
+    )  # fmt: skip
     args = parser.parse_args()
     if args.worker:
         worker(*args.worker)
         return
     datasets = DATASETS[::2] if args.quick else DATASETS
     implementations = IMPLEMENTATIONS[:3] if args.quick else IMPLEMENTATIONS
+    if args.datasets:
+        datasets = tuple(args.datasets)
+    if args.implementations:
+        others = [i for i in args.implementations if i != "pdm2learn"]
+        implementations = ("pdm2learn", *others)
     header = (
         f"{'dataset':<17}{'implementation':<20}{'1st fit s':>10}{'1st pred':>10}"
         f"{'warm fit':>10}{'warm pred':>10}{'acc':>8}{'peak MB':>9}{'speed-up':>9}"
@@ -154,7 +183,10 @@ def main():
     print(header)
     print("-" * len(header))
     for name in datasets:
-        results = {impl: _run(impl, name, args.timeout) for impl in implementations}
+        results = {
+            impl: _run(impl, name, args.timeout, args.numba_cache)
+            for impl in implementations
+        }
         ours = results["pdm2learn"]
         for impl, r in results.items():
             if "error" in r:

@@ -22,8 +22,9 @@ def numerosity_reduction(words):
     keep : ndarray of bool, same shape
         A run of k equal consecutive words counts once (the paper's definition).
     """
-    keep = np.ones(words.shape, dtype=bool)
-    keep[:, 1:] = words[:, 1:] != words[:, :-1]
+    keep = np.empty(words.shape, dtype=bool)
+    keep[:, :1] = True
+    np.not_equal(words[:, 1:], words[:, :-1], out=keep[:, 1:])
     return keep
 
 
@@ -47,23 +48,37 @@ def count_words(words, reduce, vocabulary=None):
     counts : ndarray of float64
     """
     n_series = words.shape[0]
-    keep = numerosity_reduction(words) if reduce else np.ones(words.shape, dtype=bool)
-    rows = np.broadcast_to(np.arange(n_series)[:, None], words.shape)[keep]
-    kept = words[keep]
+    # (word, series) keys: sorting them gives the vocabulary and the counts.
+    keys = words * n_series + np.arange(n_series)[:, None]
+    keys = keys[numerosity_reduction(words)] if reduce else keys.ravel()
     if vocabulary is None:
-        # One sort of (word, series) keys gives the vocabulary and the counts.
-        keys, counts = np.unique(kept * n_series + rows, return_counts=True)
+        keys, counts = _unique_counts(keys)
         words_of_keys = keys // n_series
-        first = np.ones(keys.size, dtype=bool)
-        first[1:] = words_of_keys[1:] != words_of_keys[:-1]
+        first = _starts(words_of_keys)
         vocabulary = words_of_keys[first]
         columns = np.cumsum(first) - 1
-        return vocabulary, keys % n_series, columns, counts.astype(np.float64)
+        return vocabulary, keys - words_of_keys * n_series, columns, counts
+    kept, rows = np.divmod(keys, n_series)
     columns = np.minimum(np.searchsorted(vocabulary, kept), vocabulary.size - 1)
     known = vocabulary[columns] == kept
-    keys, counts = np.unique(columns[known] * n_series + rows[known],
-                             return_counts=True)  # fmt: skip
-    return vocabulary, keys % n_series, keys // n_series, counts.astype(np.float64)
+    keys, counts = _unique_counts(columns[known] * n_series + rows[known])
+    return vocabulary, keys % n_series, keys // n_series, counts
+
+
+def _starts(ordered):
+    """Mask of the first element of each run of equal values."""
+    first = np.empty(ordered.size, dtype=bool)
+    first[:1] = True
+    np.not_equal(ordered[1:], ordered[:-1], out=first[1:])
+    return first
+
+
+def _unique_counts(keys):
+    """``np.unique(keys, return_counts=True)``, counts as float64."""
+    keys = np.sort(keys)
+    starts = np.flatnonzero(_starts(keys))
+    counts = np.diff(starts, append=keys.size).astype(np.float64)
+    return keys[starts], counts
 
 
 def bag_of_words(words, reduce, vocabulary=None):
@@ -86,21 +101,45 @@ def bag_of_words(words, reduce, vocabulary=None):
 _DENSE_ENTRIES = 1 << 18
 
 
+def _dense_terms(query, reference):
+    """:func:`_terms` of two dense blocks (BLAS products)."""
+    present = (query > 0).astype(np.float64)
+    cross = query @ reference.T
+    return present @ (reference * reference).T - 2.0 * cross, cross
+
+
 def _terms(query, reference):
     """``Σ_{a>0} b² − 2 a·b`` between the rows of two csr histogram blocks.
 
     Returns the terms and ``a·b`` (zero exactly when the two share no word).
     """
     if max(query.shape[0], reference.shape[0]) * query.shape[1] <= _DENSE_ENTRIES:
-        query, reference = query.toarray(), reference.toarray()
-        present = (query > 0).astype(np.float64)
-        cross = query @ reference.T
-        return present @ (reference * reference).T - 2.0 * cross, cross
+        return _dense_terms(query.toarray(), reference.toarray())
     present = query.copy()
     present.data = np.ones_like(present.data)
     squared = reference.multiply(reference).tocsr()
     cross = (query @ reference.T).toarray()
     return (present @ squared.T).toarray() - 2.0 * cross, cross
+
+
+def _block(rows, columns, counts, n_rows):
+    """Histogram block of the (row, column, count) triplets, sorted by column.
+
+    The columns used are renumbered 0, 1, … in their order; the block is a
+    dense ndarray when small (see ``_DENSE_ENTRIES``), else csr.
+    """
+    new = np.empty(columns.size, dtype=bool)
+    new[:1] = True
+    np.not_equal(columns[1:], columns[:-1], out=new[1:])
+    block_columns = np.cumsum(new) - 1
+    n_columns = int(block_columns[-1]) + 1 if columns.size else 0
+    if n_rows * n_columns <= _DENSE_ENTRIES:
+        block = np.zeros((n_rows, n_columns))
+        block[rows, block_columns] = counts
+        return block, columns[new]
+    block = sparse.csr_matrix((counts, (rows, block_columns)),
+                              shape=(n_rows, n_columns))  # fmt: skip
+    return block, columns[new]
 
 
 def training_distances(rows, columns, counts, n_series):
@@ -109,7 +148,8 @@ def training_distances(rows, columns, counts, n_series):
     Exactly :func:`boss_distance` of the histograms with themselves, but a word
     that only one series has adds the same amount to all of that series'
     distances, so only the words shared by two or more series form the block
-    that is multiplied.
+    that is multiplied. The triplets are sorted by column (as
+    :func:`count_words` returns them).
 
     Returns
     -------
@@ -119,12 +159,11 @@ def training_distances(rows, columns, counts, n_series):
     """
     own = np.bincount(rows, weights=counts**2, minlength=n_series)
     shared = np.bincount(columns)[columns] >= 2
-    _, block_columns = np.unique(columns[shared], return_inverse=True)
-    block = sparse.csr_matrix(
-        (counts[shared], (rows[shared], block_columns)),
-        shape=(n_series, block_columns.max(initial=-1) + 1),
-    )
-    terms, cross = _terms(block, block)
+    block, _ = _block(rows[shared], columns[shared], counts[shared], n_series)
+    if isinstance(block, np.ndarray):
+        terms, cross = _dense_terms(block, block)
+    else:
+        terms, cross = _terms(block, block)
     return own[:, None] + terms, cross > 0
 
 
@@ -132,15 +171,19 @@ def query_distances(rows, columns, counts, n_queries, reference):
     """BOSS distances from query triplets to reference histograms (csr).
 
     Only the query's words count, so only the reference columns that some
-    query uses are read. Returns the distances and whether query and
-    reference share a word (as :func:`training_distances`).
+    query uses are read. The triplets are sorted by column (as
+    :func:`count_words` returns them). Returns the distances and whether
+    query and reference share a word (as :func:`training_distances`).
     """
     own = np.bincount(rows, weights=counts**2, minlength=n_queries)
-    used, block_columns = np.unique(columns, return_inverse=True)
-    block = sparse.csr_matrix(
-        (counts, (rows, block_columns)), shape=(n_queries, used.size)
-    )
-    terms, cross = _terms(block, reference[:, used])
+    block, used = _block(rows, columns, counts, n_queries)
+    reference = reference[:, used]
+    if isinstance(block, np.ndarray) and (
+        reference.shape[0] * used.size <= _DENSE_ENTRIES
+    ):
+        terms, cross = _dense_terms(block, reference.toarray())
+    else:
+        terms, cross = _terms(sparse.csr_matrix(block), reference)
     return own[:, None] + terms, cross > 0
 
 

@@ -16,9 +16,10 @@ from pdm2learn.classification._boss import (
 )
 from pdm2learn.classification._sfa import (
     check_series,
-    fourier_values,
-    symbolize,
-    word_codes,
+    n_coefficients,
+    select_values,
+    value_codes,
+    window_coefficients,
 )
 
 __all__ = ["BOSSClassifier"]
@@ -60,11 +61,17 @@ def leave_one_out_nearest(words, priority):
     found : ndarray of shape (n_series,)
         Index of each series' nearest neighbour among the others.
     """
-    _, rows, columns, counts = count_words(words, True)
+    return _leave_one_out(words, priority)[0]
+
+
+def _leave_one_out(words, priority):
+    """:func:`leave_one_out_nearest`, and the :func:`count_words` of the bags."""
+    triplets = count_words(words, True)
+    _, rows, columns, counts = triplets
     distances, shared = training_distances(rows, columns, counts, words.shape[0])
     np.fill_diagonal(distances, np.inf)
     np.fill_diagonal(shared, False)
-    return nearest(distances, priority, shared)
+    return nearest(distances, priority, shared), triplets
 
 
 def leave_one_out_accuracy(words, y_index, priority):
@@ -173,12 +180,20 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
 
     def _words(self, X):
         """SFA word of every window of validated series ``X``."""
-        sfa = self.boss_.sfa_
-        values = fourier_values(X, sfa.window_size_, self.word_length, self.norm_mean)
-        symbols = symbolize(values, sfa.breakpoints_)
-        return word_codes(symbols, self.alphabet_size, [self.word_length])[
-            self.word_length
-        ]
+        coefficients = window_coefficients(
+            X,
+            self.boss_.sfa_.window_size_,
+            n_coefficients(self.word_length, self.norm_mean),
+        )
+        return self._words_of(coefficients)
+
+    def _words_of(self, coefficients):
+        """SFA words from :func:`window_coefficients` of the series."""
+        values = select_values(coefficients, self.word_length, self.norm_mean)
+        length = self.word_length
+        codes = value_codes(values, self.boss_.sfa_.breakpoints_,
+                            self.alphabet_size, [length])  # fmt: skip
+        return codes[length]
 
     def leave_one_out_score(self, X):
         """Leave-one-out 1-NN accuracy on the training series.
@@ -203,10 +218,12 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
 
     def _nearest(self, X):
         """Nearest training series of each validated series in ``X``."""
-        _, rows, columns, counts = count_words(
-            self._words(X), True, self.boss_.vocabulary_
-        )
-        distances, shared = query_distances(rows, columns, counts, X.shape[0],
+        return self._nearest_words(self._words(X), X.shape[0])
+
+    def _nearest_words(self, words, n_queries):
+        """Nearest training series of each query, from its SFA words."""
+        _, rows, columns, counts = count_words(words, True, self.boss_.vocabulary_)
+        distances, shared = query_distances(rows, columns, counts, n_queries,
                                             self.histograms_)  # fmt: skip
         return nearest(distances, self.priority_, shared)
 

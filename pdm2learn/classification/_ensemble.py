@@ -4,27 +4,29 @@ import numbers
 
 import numpy as np
 from joblib import effective_n_jobs
+from scipy import sparse
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils import check_random_state
 from sklearn.utils.parallel import Parallel, delayed
 from sklearn.utils.validation import check_is_fitted
 from threadpoolctl import threadpool_limits
 
-from pdm2learn.classification._boss import BOSS, bag_of_words
+from pdm2learn.classification._boss import BOSS
 from pdm2learn.classification._boss_classifier import (
     BOSSClassifier,
+    _leave_one_out,
     check_targets,
-    leave_one_out_nearest,
 )
 from pdm2learn.classification._sfa import (
     SFA,
     check_series,
     check_word,
-    fourier_values,
     learn_breakpoints,
+    n_coefficients,
     n_fourier_values,
-    symbolize,
-    word_codes,
+    select_values,
+    value_codes,
+    window_coefficients,
 )
 
 __all__ = ["BOSSEnsemble"]
@@ -33,56 +35,103 @@ __all__ = ["BOSSEnsemble"]
 def _search(X, y_index, priority, windows, norm_options, word_lengths, alphabet_size):
     """Best word length, by leave-one-out accuracy, for each (norm, window).
 
-    The Fourier values of all windows are computed once per window length, at
-    the longest word length; the breakpoints of a position do not depend on the
-    word length, so every shorter word is a prefix of the longest one.
+    The Fourier coefficients of all windows are computed once per window
+    length, for both normalisation options and the longest word length; the
+    breakpoints of a position do not depend on the word length, so every
+    shorter word is a prefix of the longest one.
 
     Returns
     -------
     candidates : list of tuple
         ``(accuracy, norm_index, window, word_length, breakpoints, vocabulary,
-        histograms)``.
+        histograms, votes)``, by window then norm option.
     """
     candidates = []
-    for norm_index, norm in enumerate(norm_options):
-        candidates += _search_norm(X, y_index, priority, windows, norm_index,
-                                   norm, word_lengths, alphabet_size)  # fmt: skip
-    return candidates
-
-
-def _search_norm(X, y_index, priority, windows, norm_index, norm, word_lengths,
-                 alphabet_size):  # fmt: skip
-    """:func:`_search` for one normalisation option."""
-    candidates = []
     for window in windows:
-        available = n_fourier_values(window, norm)
-        lengths = sorted({min(n, available) for n in word_lengths})
-        values = fourier_values(X, window, lengths[-1], norm)
-        breakpoints = learn_breakpoints(values, window, alphabet_size)
-        codes = word_codes(symbolize(values, breakpoints), alphabet_size, lengths)
-        del values
-        best = None
-        # Shortest first, keeping strict improvements only (Schäfer's order):
-        # on a tie the shorter, coarser word wins; a perfect one ends the search.
-        for length in lengths:
-            votes = y_index[leave_one_out_nearest(codes[length], priority)]
-            accuracy = float(np.mean(votes == y_index))
-            if best is None or accuracy > best[0]:
-                best = (accuracy, length, votes)
-            if accuracy == 1.0:
-                break
-        accuracy, length, votes = best
-        vocabulary, histograms = bag_of_words(codes[length], True)
-        candidates.append(
-            (accuracy, norm_index, window, length, breakpoints[:length],
-             vocabulary, histograms, votes)
-        )  # fmt: skip
+        lengths = [
+            sorted({min(n, n_fourier_values(window, norm)) for n in word_lengths})
+            for norm in norm_options
+        ]
+        need = max(
+            n_coefficients(ls[-1], norm)
+            for ls, norm in zip(lengths, norm_options, strict=True)
+        )
+        coefficients = window_coefficients(X, window, need)
+        for norm_index, norm in enumerate(norm_options):
+            found = _search_one(coefficients, y_index, priority, norm_index, norm,
+                                lengths[norm_index], alphabet_size)  # fmt: skip
+            candidates.append(found)
     return candidates
+
+
+def _search_one(coefficients, y_index, priority, norm_index, norm, lengths,
+                alphabet_size):  # fmt: skip
+    """:func:`_search` for one window length and normalisation option."""
+    window = coefficients[3]
+    values = select_values(coefficients, lengths[-1], norm)
+    breakpoints = learn_breakpoints(values, window, alphabet_size)
+    codes = value_codes(values, breakpoints, alphabet_size, lengths)
+    del values
+    best = None
+    # Shortest first, keeping strict improvements only (Schäfer's order):
+    # on a tie the shorter, coarser word wins; a perfect one ends the search.
+    for length in lengths:
+        found, triplets = _leave_one_out(codes[length], priority)
+        votes = y_index[found]
+        accuracy = float(np.mean(votes == y_index))
+        if best is None or accuracy > best[0]:
+            best = (accuracy, length, votes, triplets)
+        if accuracy == 1.0:
+            break
+    accuracy, length, votes, triplets = best
+    vocabulary, histograms = _histograms(triplets, codes[length].shape[0])
+    return (accuracy, norm_index, window, length, breakpoints[:length],
+            vocabulary, histograms, votes)  # fmt: skip
+
+
+def _histograms(triplets, n_series):
+    """Vocabulary and csr histograms from :func:`count_words` triplets.
+
+    The triplets are sorted by column, then row: the csc layout, converted.
+    """
+    vocabulary, rows, columns, counts = triplets
+    indptr = np.searchsorted(columns, np.arange(vocabulary.size + 1))
+    histograms = sparse.csc_matrix(
+        (counts, rows, indptr), shape=(n_series, vocabulary.size)
+    ).tocsr()
+    return vocabulary, histograms
 
 
 def _votes(members, X):
-    """Class index voted by each member for each series, (n_members, n_series)."""
-    return np.array([m.y_index_[m._nearest(X)] for m in members])
+    """Class index voted by each member for each series, (n_members, n_series).
+
+    The sliding-window Fourier coefficients of ``X`` are computed once for
+    all the members sharing a window length.
+    """
+    votes, coefficients = [], None
+    for member in members:
+        window = member.boss_.sfa_.window_size_
+        if coefficients is None or coefficients[3] != window:
+            need = max(
+                n_coefficients(m.word_length, m.norm_mean)
+                for m in members
+                if m.boss_.sfa_.window_size_ == window
+            )
+            coefficients = window_coefficients(X, window, need)
+        words = member._words_of(coefficients)
+        votes.append(member.y_index_[member._nearest_words(words, X.shape[0])])
+    return np.array(votes)
+
+
+def _window_groups(members, n_chunks):
+    """Members split into ``n_chunks`` lists, each window length in one list."""
+    windows = sorted({m.boss_.sfa_.window_size_ for m in members})
+    chunk_of = {w: i % n_chunks for i, w in enumerate(windows)}
+    groups = [[] for _ in range(n_chunks)]
+    for index, member in enumerate(members):
+        groups[chunk_of[member.boss_.sfa_.window_size_]].append((index, member))
+    return [sorted(g, key=lambda im: (im[1].boss_.sfa_.window_size_, im[0]))
+            for g in groups if g]  # fmt: skip
 
 
 class BOSSEnsemble(ClassifierMixin, BaseEstimator):
@@ -325,13 +374,14 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         check_is_fitted(self)
         X = check_series(self, X, reset=False)
         n_chunks = min(effective_n_jobs(self.n_jobs), self.n_estimators_)
+        groups = _window_groups(self.estimators_, n_chunks)
         with threadpool_limits(limits=1, user_api="blas"):  # small products
-            votes = np.concatenate(
-                Parallel(n_jobs=n_chunks, prefer="threads")(
-                    delayed(_votes)(self.estimators_[i::n_chunks], X)
-                    for i in range(n_chunks)
-                )
+            found = Parallel(n_jobs=len(groups), prefer="threads")(
+                delayed(_votes)([m for _, m in group], X) for group in groups
             )
+        # Back in member order (the vote count does not depend on it).
+        order = np.argsort([i for group in groups for i, _ in group])
+        votes = np.concatenate(found)[order]
         proba = np.zeros((X.shape[0], self.classes_.size))
         for member_votes in votes:
             proba[np.arange(X.shape[0]), member_votes] += 1.0

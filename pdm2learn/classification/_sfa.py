@@ -84,13 +84,6 @@ def check_word(word_length, alphabet_size, window, norm_mean):
         )
 
 
-def _value_order(n_values, norm_mean, window):
-    """(coefficient index, imaginary?) of the first ``n_values`` Fourier values."""
-    k0 = int(bool(norm_mean))
-    order = [(k, imag) for k in range(k0, k0 + (n_values + 1) // 2) for imag in (0, 1)]
-    return order[:n_values]
-
-
 def fourier_values(X, window, n_values, norm_mean):
     """Leading Fourier values of every sliding window of every series.
 
@@ -114,19 +107,47 @@ def fourier_values(X, window, n_values, norm_mean):
         Real and imaginary parts interleaved, lowest frequency first, the
         imaginary parts negated (Schäfer's sign convention).
     """
+    return select_values(
+        window_coefficients(X, window, n_coefficients(n_values, norm_mean)),
+        n_values,
+        norm_mean,
+    )
+
+
+def n_coefficients(n_values, norm_mean):
+    """Coefficients ``X_0 … X_{K−1}`` that ``n_values`` Fourier values need."""
+    return int(bool(norm_mean)) + (n_values + 1) // 2
+
+
+def window_coefficients(X, window, n_coefs):
+    """Fourier coefficients ``X_0 … X_{n_coefs−1}`` of every sliding window.
+
+    The part of :func:`fourier_values` shared by every word length and both
+    mean-normalisation options of one window length (compute it once, then
+    :func:`select_values` for each). Each coefficient is computed on its own,
+    so the values do not depend on ``n_coefs``.
+
+    Returns
+    -------
+    coefficients : tuple
+        ``(coefs, std, offset, window)``: the coefficients of the centred
+        windows, complex (n_series, n_windows, n_coefs); the windows' standard
+        deviations (n_series, n_windows), 1 for flat windows; each series' mean
+        (n_series, 1); the window length.
+    """
     x = np.asarray(X, dtype=np.float64)
-    x = x - x.mean(axis=1, keepdims=True)  # conditions the cumulative sums
+    offset = x.mean(axis=1, keepdims=True)
+    x = x - offset  # conditions the cumulative sums
     n_series, n = x.shape
     n_windows = n - window + 1
-    order = _value_order(n_values, norm_mean, window)
-    k0 = order[0][0]
-    ks = np.arange(k0, order[-1][0] + 1)
+    ks = np.arange(n_coefs)
     # Phases from the exact integer (j·k mod w), so large j lose no precision.
     turns = (np.arange(n)[:, None] * ks[None, :]) % window
     phase = np.exp(-2j * np.pi * turns / window)  # (n, K)
     cum = np.zeros((n_series, n + 1, ks.size), dtype=np.complex128)
     np.cumsum(x[:, :, None] * phase[None], axis=1, out=cum[:, 1:])
     coefs = cum[:, window:] - cum[:, :n_windows]
+    del cum
     coefs *= np.conj(phase[:n_windows])[None]
     # Rolling standard deviation from cumulative sums of x and x².
     c1 = np.zeros((n_series, n + 1))
@@ -138,16 +159,25 @@ def fourier_values(X, window, n_values, norm_mean):
     std = np.sqrt(np.maximum(var, 0.0))
     scale = np.abs(x).max(axis=1, keepdims=True)
     std[std <= _FLAT * scale] = 1.0
-    if not norm_mean and k0 == 0:
-        # The DC term of the raw window: the centring above must be undone.
-        offset = np.asarray(X, dtype=np.float64).mean(axis=1, keepdims=True)
-        coefs[:, :, 0] += window * offset
-    parts = np.stack([coefs.real, coefs.imag], axis=-1)  # (N, W, K, 2)
-    index = [(k - k0, imag) for k, imag in order]
-    values = parts[:, :, [i for i, _ in index], [j for _, j in index]]
-    values /= std[:, :, None]
+    return coefs, std, offset, window
+
+
+def select_values(coefficients, n_values, norm_mean):
+    """:func:`fourier_values` from :func:`window_coefficients` (enough of them)."""
+    coefs, std, offset, window = coefficients
+    k0 = int(bool(norm_mean))
+    if n_coefficients(n_values, norm_mean) > coefs.shape[-1]:
+        raise ValueError(f"{n_values} values need more than {coefs.shape[-1]} "
+                         "coefficients.")  # fmt: skip
+    # Re X_0, Im X_0, Re X_1, … : the memory layout of the complex array.
+    parts = coefs.view(np.float64)[:, :, 2 * k0 : 2 * k0 + n_values]
+    if not norm_mean:
+        # The DC term of the raw window: the centring must be undone.
+        parts = parts.copy()
+        parts[:, :, 0] += window * offset
+    values = parts / std[:, :, None]
     # Schäfer's sign convention (conjugate: imaginary parts negated).
-    values[..., [imag == 1 for _, imag in order]] *= -1.0
+    values[..., 1::2] *= -1.0
     return values
 
 
@@ -179,16 +209,21 @@ def learn_breakpoints(values, window, alphabet_size):
     root = np.sqrt(window)
     flat = values[:, ::window].reshape(-1, values.shape[-1])
     ordered = np.sort(np.round(flat / root * 100.0) / 100.0, axis=0)
-    n = ordered.shape[0]
-    breakpoints = np.full((ordered.shape[1], alphabet_size - 1), np.inf)
-    for i, column in enumerate(ordered.T):
-        previous = -np.inf
-        for a in range(1, alphabet_size):
-            after = int(np.searchsorted(column, previous, side="right"))
-            rank = max(int(np.ceil(a * n / alphabet_size)), after)
-            if rank >= n:
-                break
-            previous = breakpoints[i, a - 1] = column[rank]
+    n, n_positions = ordered.shape
+    breakpoints = np.full((n_positions, alphabet_size - 1), np.inf)
+    # All positions at once: a position whose rank runs past the end stops.
+    previous = np.full(n_positions, -np.inf)
+    active = np.ones(n_positions, dtype=bool)
+    positions = np.arange(n_positions)
+    for a in range(1, alphabet_size):
+        after = np.count_nonzero(ordered <= previous, axis=0)  # searchsorted, right
+        rank = np.maximum(int(np.ceil(a * n / alphabet_size)), after)
+        active &= rank < n
+        if not active.any():
+            break
+        previous = np.where(active, ordered[np.minimum(rank, n - 1), positions],
+                            previous)  # fmt: skip
+        breakpoints[active, a - 1] = previous[active]
     return breakpoints * root
 
 
@@ -196,8 +231,35 @@ def symbolize(values, breakpoints):
     """Symbols 0 … c−1 of Fourier values, shape ``values.shape``, dtype int64."""
     symbols = np.empty(values.shape, dtype=np.int64)
     for i, edges in enumerate(breakpoints):
-        symbols[..., i] = np.searchsorted(edges, values[..., i], side="right")
+        symbols[..., i] = _symbol(values[..., i], edges)
     return symbols
+
+
+def _symbol(column, edges):
+    """``#{edges ≤ v}`` of each value (the edges sorted): a few comparisons."""
+    column = np.ascontiguousarray(column)
+    symbol = np.zeros(column.shape, dtype=np.int64)
+    for edge in edges:
+        symbol += column >= edge
+    return symbol
+
+
+def value_codes(values, breakpoints, alphabet_size, lengths):
+    """``word_codes(symbolize(values, breakpoints), alphabet_size, lengths)``.
+
+    Without the symbol array: each value's symbol is added to the codes as it
+    is found.
+    """
+    wanted = set(lengths)
+    codes, code = {}, np.zeros(values.shape[:-1], dtype=np.int64)
+    for i in range(max(wanted)):
+        column = np.ascontiguousarray(values[..., i])
+        code *= alphabet_size
+        for edge in breakpoints[i]:
+            code += column >= edge
+        if i + 1 in wanted:
+            codes[i + 1] = code.copy()
+    return codes
 
 
 def word_codes(symbols, alphabet_size, lengths):
