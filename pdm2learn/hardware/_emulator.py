@@ -15,6 +15,7 @@ Time is simulated: moves, homing, shots and the laser's repetition are scaled
 by ``time_scale`` (``0`` runs as fast as possible, ``1`` in real time).
 """
 
+import abc
 import fcntl
 import logging
 import math
@@ -159,7 +160,7 @@ class Scene:
         return max(0.5, min(t, self.background)) if t > 0 else self.background
 
 
-class _Device(threading.Thread):
+class _Device(threading.Thread, abc.ABC):
     """One emulated serial device on a pseudo-terminal (master side)."""
 
     packet_mode = False
@@ -229,8 +230,9 @@ class _Device(threading.Thread):
     def on_open(self):
         """The client flushed its input: it (re)opened the port."""
 
+    @abc.abstractmethod
     def receive(self, data):
-        raise NotImplementedError
+        """Handle bytes the client wrote."""
 
 
 class _Marlin(_Device):
