@@ -38,7 +38,7 @@ def ranging_experiment(train, test, **params):
     front = pipeline[:2]  # band-pass + ToF
     train_tof = front.transform(train.waveforms)
     tof = front.transform(test.waveforms)
-    rectified = pipeline.transform(test.waveforms)
+    rectified = pipeline[2:].transform(tof)  # rectify + fuse the same ToFs
     # Raw ranging: distance = sound speed × ToF, with one offset for the internal
     # path set on the training draw; what the rectification improves on.
     speed = train.sound_speed * 1e3  # mm/s

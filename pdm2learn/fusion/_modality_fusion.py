@@ -103,7 +103,10 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
             responded.
         """
         check_is_fitted(self, "variances_")  # named: no attribute scan
-        X = validate_for_transform(self, X, allow_nan=True)
+        return self._fuse(validate_for_transform(self, X, allow_nan=True))
+
+    def _fuse(self, X):
+        """Fused distance of validated readings."""
         # Precisions relative to the best modality, in [0, 1]: 1 / variance
         # overflows the weighted sum for a modality that was exact in training
         # (its variance is floored at the smallest float).
@@ -131,9 +134,9 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
         d : ndarray of shape (n_samples, n_modalities + 1)
             The input columns followed by the fused distance ``d`` in mm.
         """
-        fused = self.predict(X)
+        check_is_fitted(self, "variances_")
         X = validate_for_transform(self, X, allow_nan=True)
-        return np.column_stack([X, fused])
+        return np.column_stack([X, self._fuse(X)])
 
     def get_feature_names_out(self, input_features=None):
         """The input names (``d_oa``, ``d_us``) followed by ``d``."""

@@ -12,7 +12,12 @@ from pdm2learn.hardware._errors import (
     MotionError,
     MotionTimeout,
 )
-from pdm2learn.hardware._serial import open_port, read_available, write_all
+from pdm2learn.hardware._serial import (
+    SerialClient,
+    open_port,
+    read_available,
+    write_all,
+)
 
 __all__ = [
     "CHIRON_LIMITS",
@@ -126,7 +131,7 @@ class Position:
     e: float
 
 
-class GcodeMotion:
+class GcodeMotion(SerialClient):
     """Client of a Marlin motion controller over USB serial.
 
     Follows the practice of mature printer hosts: every line numbered and
@@ -220,20 +225,9 @@ class GcodeMotion:
         self.sent = []
         self.resends = 0
 
-    def __repr__(self):
-        return f"{type(self).__name__}({self.port!r})"
-
-    def __enter__(self):
+    def __enter__(self):  # the handshake is part of opening a printer board
         self.connect()
         return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    @property
-    def is_open(self):
-        """Whether the port is open."""
-        return self._ser is not None
 
     # -- connection --------------------------------------------------------------
 
@@ -262,14 +256,6 @@ class GcodeMotion:
         self.send("M84 S0")
         self.send("G90")
         return self
-
-    def close(self):
-        """Close the port (idempotent)."""
-        if self._ser is not None:
-            try:
-                self._ser.close()
-            finally:
-                self._ser = None
 
     def _read_banner(self):
         self.banner = []

@@ -14,7 +14,12 @@ from pdm2learn.hardware._frames import (
     KIND_WAVEFORM,
     FrameParser,
 )
-from pdm2learn.hardware._serial import open_port, read_available, write_all
+from pdm2learn.hardware._serial import (
+    SerialClient,
+    open_port,
+    read_available,
+    write_all,
+)
 
 __all__ = ["SensorLink", "Waveform"]
 
@@ -64,7 +69,7 @@ def _parse_fields(text):
     return dict(item.split("=", 1) for item in text.split()[1:] if "=" in item)
 
 
-class SensorLink:
+class SensorLink(SerialClient):
     """Client of the sensor controller that digitises the PDM² waveforms.
 
     The host sends text commands (``<tag> <VERB> [<arg>]\\n``); the controller
@@ -104,21 +109,6 @@ class SensorLink:
         self.info = {}
         self.stale_frames = 0
 
-    def __repr__(self):
-        return f"{type(self).__name__}({self.port!r})"
-
-    def __enter__(self):
-        self.open()
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    @property
-    def is_open(self):
-        """Whether the port is open."""
-        return self._ser is not None
-
     @property
     def parser(self):
         """The :class:`FrameParser` with the link statistics."""
@@ -136,14 +126,6 @@ class SensorLink:
         self._parser = FrameParser()
         self._frames = []
         return self.identify()
-
-    def close(self):
-        """Close the port (idempotent)."""
-        if self._ser is not None:
-            try:
-                self._ser.close()
-            finally:
-                self._ser = None
 
     # -- commands ----------------------------------------------------------------
 

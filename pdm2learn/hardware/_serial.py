@@ -7,7 +7,7 @@ import serial
 
 from pdm2learn.hardware._errors import RigDisconnected
 
-__all__ = ["open_port", "read_available", "write_all"]
+__all__ = ["SerialClient", "open_port", "read_available", "write_all"]
 
 POLL = 0.02  # s: read timeout of the port, bounds every blocking read
 
@@ -66,3 +66,36 @@ def write_all(ser, data):
             f"serial port {ser.name!r} failed while writing: {exc}. Check the cable "
             "and power, then reconnect."
         ) from exc
+
+
+class SerialClient:
+    """What every host-side device client shares: one serial port it owns.
+
+    Subclasses set ``self.port`` and open ``self._ser`` with :func:`open_port`
+    in ``open()``; ``with client:`` opens it and always closes it.
+    """
+
+    _ser = None
+
+    def __repr__(self):
+        return f"{type(self).__name__}({self.port!r})"
+
+    def __enter__(self):
+        self.open()
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    @property
+    def is_open(self):
+        """Whether the port is open."""
+        return self._ser is not None
+
+    def close(self):
+        """Close the port (idempotent)."""
+        if self._ser is not None:
+            try:
+                self._ser.close()
+            finally:
+                self._ser = None
