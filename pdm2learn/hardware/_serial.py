@@ -10,6 +10,16 @@ from pdm2learn.hardware._errors import RigDisconnected
 __all__ = ["SerialClient", "open_port", "read_available", "write_all"]
 
 POLL = 0.02  # s: read timeout of the port, bounds every blocking read
+# How a vanished device shows up in pyserial: USB unplugged mid-read gives
+# SerialException/OSError/termios.error; a port closed under a reader gives
+# TypeError/AttributeError from pyserial's internals.
+_PORT_ERRORS = (
+    serial.SerialException,
+    OSError,
+    termios.error,
+    TypeError,
+    AttributeError,
+)
 
 
 def open_port(port, baudrate):
@@ -37,13 +47,7 @@ def read_available(ser, deadline):
             data = ser.read(max(1, ser.in_waiting))
             if data or time.monotonic() >= deadline:
                 return data
-    except (
-        serial.SerialException,
-        OSError,
-        termios.error,
-        TypeError,
-        AttributeError,
-    ) as exc:
+    except _PORT_ERRORS as exc:
         raise RigDisconnected(
             f"serial port {ser.name!r} failed: {exc}. Check the cable and power, "
             "then reconnect (a scan resumes with acquire(..., resume=True))."
@@ -55,13 +59,7 @@ def write_all(ser, data):
     try:
         ser.write(data)
         ser.flush()
-    except (
-        serial.SerialException,
-        OSError,
-        termios.error,
-        TypeError,
-        AttributeError,
-    ) as exc:
+    except _PORT_ERRORS as exc:
         raise RigDisconnected(
             f"serial port {ser.name!r} failed while writing: {exc}. Check the cable "
             "and power, then reconnect."
