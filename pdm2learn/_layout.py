@@ -1,0 +1,23 @@
+"""The default rig layout: where the turntable, its objects and the sensor stand.
+
+Plain numbers, shared by the simulated scenes (what the emulated and virtual
+rigs look at) and the scan plans' defaults, so that a default plan points the
+sensor at the default scene. On a real rig, give the plans your own positions.
+
+The hidden pose is the paper's Table I: the beam direction ``V`` in the stage
+frame, the turntable axis ``N`` and a point ``CENTER`` of the axis (mm). The
+stage reaches the turntable from -y; the beam points along about +y.
+"""
+
+V = (0.0656, 0.9955, -0.0678)
+N = (-0.0007, 0.0022, 0.9999)
+CENTER = (235.21, 288.17, 0.0)  # mm
+
+# Flat targets (ranging plate, glass slide, angled block) stand with their
+# front face through the turntable axis, square to the stage's y axis at
+# table angle 0; FACE_HEIGHT is the height (mm) the plans range them at.
+FACE_HEIGHT = 30.0  # mm
+
+# The material carousel: flat samples whose front faces are CAROUSEL_RADIUS mm
+# in front of the axis, one per sector; the plan turns each one to the sensor.
+CAROUSEL_RADIUS = 15.0  # mm
