@@ -208,7 +208,7 @@ def test_waveforms_end_to_end():
     data = make_calibration(random_state=0)
     train = make_ranging(distances=np.arange(6.0, 18.01, 0.5), random_state=1)
     ranging = make_ranging_pipeline(train.fs).fit(train.waveforms, train.distance)
-    raw = raw_points(data.shots, data.waveforms, ranging)
+    raw = raw_points(data.shots, data.waveforms, ranging, data.fs)
     points = center_points(raw)
     assert (points["kind"] == "tip").sum() == 4
     assert (points["kind"] == "edge").sum() == 14

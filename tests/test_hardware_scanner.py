@@ -48,18 +48,22 @@ def _check_intact(rig, data):
 
 def test_calibration_plan_end_to_end(tmp_path):
     plan = ScanPlan.calibration(
-        tip_points=[(190, 150, 50), (200, 150, 50), (210, 150, 50)],
-        edge_points=[(180, 150, 40), (180, 150, 60)],
-        angles=[0.0, np.pi / 2],
-    )
+        tip_depths=(7.0, 13.0), tip_span=0.1, tip_step=0.1, edge_rows=2,
+        row_span=0.1, row_step=0.1, angles=[0.0, np.pi / 2],
+    )  # fmt: skip
     with RigEmulator("marlin2") as rig:
         summary = _scanner(rig, shots_per_point=2).acquire(plan, tmp_path / "cal.h5")
         data = load_scan(tmp_path / "cal.h5")
-        assert summary.complete and summary.n_recorded == 14 == len(data.waveforms)
-        np.testing.assert_array_equal(data.frame, np.repeat([0, 1, 2, 3, 3, 4, 4], 2))
-        assert list(data.kind[:6]) == ["tip"] * 6
-        np.testing.assert_allclose(data.position, data.target)
-        np.testing.assert_allclose(data.angle[-2:], np.pi / 2)
+        shots = data.shots
+        assert summary.complete and summary.n_recorded == 32 == len(data.waveforms)
+        np.testing.assert_array_equal(shots.frame, np.repeat([0, 1, 2, 3], 8))
+        np.testing.assert_array_equal(shots.row, np.tile(np.repeat([0, 1], 4), 4))
+        assert list(shots.kind) == ["tip"] * 16 + ["edge"] * 16
+        np.testing.assert_allclose(
+            shots[["sx", "sy", "sz"]], shots[["target_sx", "target_sy", "target_sz"]]
+        )
+        np.testing.assert_allclose(shots.theta[-8:], np.pi / 2)
+        assert np.isnan(shots.distance).all() and (shots.label == "").all()
         assert data.fs == 10e6 and data.temperature == 20.0
         assert data.sensor["model"] == "PDM2-DAQ-EMU"
         assert data.motion_firmware["FIRMWARE_NAME"].startswith("Marlin 2.1")
@@ -86,7 +90,7 @@ def test_object_scan_with_faults(tmp_path):
             e["text"] for e in rig.events("motion_exec") if e["text"][:4] == "G1 X"
         ]
         assert len(moves) == len(OBJECT)  # every move exactly once
-        np.testing.assert_allclose(np.asarray(data.angle), OBJECT.angles)
+        np.testing.assert_allclose(data.shots.theta, OBJECT.angles)
         data.file.close()
 
 

@@ -23,7 +23,7 @@ RADIUS = 0.25  # mm, the 0.5 mm pencil lead
 def run():
     ranging = fit_ranging(random_state=1)
     data = make_calibration(angles=(0.0, np.pi / 2, np.pi), random_state=3)
-    raw = raw_points(data.shots, data.waveforms, ranging)
+    raw = raw_points(data.shots, data.waveforms, ranging, data.fs)
     return ranging, raw, center_points(raw)
 
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pandas as pd
+from scipy.signal import hilbert
 
 from pdm2learn.calibration._table import STAGE, check_positive
 
@@ -10,48 +11,86 @@ __all__ = ["center_points", "raw_points"]
 RAW_COLUMNS = ("frame", "kind", "theta", "d", *STAGE, "amplitude")
 
 
-def raw_points(shots, waveforms, pipeline):
+def raw_points(shots, waveforms, pipeline, fs, window=(-4e-6, 4e-6)):
     """Depth and OA amplitude of every raw shot of a rig scan.
+
+    The depth is the ranging pipeline's rectified OA distance; the amplitude
+    is the OA pulse's own size, read off the waveform after the pipeline's
+    preprocessing: the largest magnitude of its analytic signal (the
+    envelope) within ``window`` of the OA time of flight. Only the pipeline's
+    public outputs are used (``transform`` of the steps up to ``tof``, whose
+    ``tof_oa`` column is the one-way OA time in s), so any ToF plugin works.
 
     Parameters
     ----------
     shots : pandas.DataFrame
-        One row per shot: ``frame``, ``kind``, ``theta`` (rad), ``sx``, ``sy``,
-        ``sz`` (stage readings, mm) and, for edge scans, ``row``.
-    waveforms : ndarray of shape (n_shots, n_timepoints)
+        The scan's shot table (docs/shots.md): ``frame``, ``kind``, ``theta``
+        (rad), ``sx``, ``sy``, ``sz`` (stage readings, mm) and, for edge
+        frames, ``row``.
+    waveforms : array-like of shape (n_shots, n_timepoints)
         The shots' waveforms.
     pipeline : Pipeline
         A fitted ranging pipeline (:func:`pdm2learn.pipeline.make_ranging_pipeline`)
         with steps ``tof`` and ``rectify``.
+    fs : float
+        Sampling rate of the waveforms in Hz.
+    window : (float, float), default=(-4e-6, 4e-6)
+        Start and end in s, relative to the OA time of flight, of the span
+        searched for the pulse's envelope peak; it must hold the pulse.
 
     Returns
     -------
     raw : pandas.DataFrame
         ``shots`` with ``d`` (rectified OA distance, mm; ``NaN`` where no OA
-        echo was found) and ``amplitude`` (OA matched-filter amplitude,
-        ``10^(SNR/20)``, 0 without an echo).
+        echo was found) and ``amplitude`` (OA envelope peak in the
+        waveform's units after preprocessing; 0 without an echo).
     """
+    waveforms = np.asarray(waveforms, dtype=float)
     if len(shots) != len(waveforms):
         raise ValueError(
             f"shots has {len(shots)} rows but waveforms has {len(waveforms)}; pass "
             "one table row per waveform."
         )
+    fs = check_positive("fs", fs)
+    low, high = (float(t) for t in window)
+    if not low < high:
+        raise ValueError(
+            f"window must be (start, end) in s with start < end, got {window!r}."
+        )
     names = list(pipeline.named_steps)
-    tof = pipeline.named_steps["tof"]
-    filtered = np.asarray(pipeline[: names.index("tof")].transform(waveforms))
+    if "tof" not in names:
+        raise ValueError("raw_points needs a ranging pipeline with a 'tof' step.")
+    upto = names.index("tof") + 1
+    filtered = np.asarray(pipeline[: upto - 1].transform(waveforms), dtype=float)
+    filtered = filtered.reshape(len(waveforms), -1)
+    times = np.asarray(pipeline[:upto].transform(waveforms), dtype=float)
+    tof_names = list(pipeline[:upto].get_feature_names_out())
+    if "tof_oa" not in tof_names:
+        raise ValueError(
+            "The ranging pipeline's ToF step gives no 'tof_oa' column, so it "
+            "cannot range the graphite filament's OA; use a ToF method with "
+            "an OA output."
+        )
+    tof_oa = times[:, tof_names.index("tof_oa")]
     distances = pipeline.transform(waveforms)
     columns = list(pipeline[:-1].get_feature_names_out())
     raw = shots.reset_index(drop=True).copy()
     raw["d"] = distances[:, columns.index("d_oa")]
-    window = tof.windows_["oa"]
-    if window is None:
+    if not np.isfinite(raw["d"]).any():
         raise ValueError(
-            "The ranging pipeline found no OA echo in its training data, so it "
-            "cannot range the graphite filament; fit it on an OA target."
+            "The ranging pipeline found no OA echo in any shot of the scan; "
+            "check that the ranging was fitted on an OA target (an aluminium "
+            "block) and that the scan saw the graphite filament."
         )
-    start, stop = (round(t * tof.fs) for t in window)
-    peak = np.abs(filtered[:, max(start, 0) : stop]).max(axis=1)
-    raw["amplitude"] = np.where(np.isfinite(raw["d"].to_numpy()), peak, 0.0)
+    envelope = np.abs(hilbert(filtered, axis=1))
+    n = filtered.shape[1]
+    amplitude = np.zeros(len(raw))
+    for i in np.flatnonzero(np.isfinite(raw["d"].to_numpy()) & np.isfinite(tof_oa)):
+        start = max(int(np.floor((tof_oa[i] + low) * fs)), 0)
+        stop = min(int(np.ceil((tof_oa[i] + high) * fs)) + 1, n)
+        if start < stop:
+            amplitude[i] = envelope[i, start:stop].max()
+    raw["amplitude"] = amplitude
     return raw
 
 

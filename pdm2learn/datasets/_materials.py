@@ -1,6 +1,7 @@
 """The paper's material/structure experiments (§V-C) on the virtual sensor."""
 
 import numpy as np
+import pandas as pd
 from sklearn.utils import Bunch, check_random_state
 
 from pdm2learn.simulation import VirtualSensor, get_material
@@ -78,7 +79,9 @@ def make_materials(
     Returns
     -------
     data : Bunch
-        ``waveforms`` (n, n_timepoints), ``target`` (n,) material names,
+        ``waveforms`` (n, n_timepoints), ``shots`` (the shot table,
+        docs/shots.md: ``kind``, ``distance``, ``label`` = the material),
+        ``target`` (n,) material names,
         ``target_names``, ``distance`` (n,) in mm, ``fs`` in Hz, ``time``
         (n_timepoints,) in s from the trigger, ``gain``, ``clipped`` (n,) bool
         (the record reached full scale), ``sensor`` and ``DESCR``.
@@ -129,11 +132,14 @@ def make_materials(
         if adc_full_scale is None
         else np.abs(waveforms).max(axis=1) >= adc_full_scale * (1 - 2.0**-adc_bits * 4)
     )
+    distances = np.concatenate(distances)
     return Bunch(
         waveforms=waveforms,
+        shots=pd.DataFrame({"kind": "material", "distance": distances,
+                            "label": targets}),  # fmt: skip
         target=np.array(targets),
         target_names=np.array(names),
-        distance=np.concatenate(distances),
+        distance=distances,
         fs=float(fs),
         time=sensor.time[start:stop],
         gain=float(gain),

@@ -97,7 +97,7 @@ def make_object_scan(
     )  # fmt: skip
     angles = np.linspace(0, 2 * np.pi, int(n_angles), endpoint=False)
     shots = scanner.follow(angles, height + truth["center"][2], standoff=standoff)
-    shots["slice"] = 0
+    shots["kind"], shots["slice"] = "object", 0
     waveforms, distance = scanner.scan(shots, random_state=rng)
     return Bunch(
         waveforms=waveforms,

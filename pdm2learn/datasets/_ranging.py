@@ -1,6 +1,7 @@
 """The paper's ranging experiments (§V-A/B) on the virtual sensor."""
 
 import numpy as np
+import pandas as pd
 from sklearn.utils import Bunch, check_random_state
 
 from pdm2learn.simulation import VirtualSensor, get_material
@@ -63,7 +64,9 @@ def make_ranging(
     Returns
     -------
     data : Bunch
-        ``waveforms`` (n, n_timepoints), ``distance`` (n,) in mm, ``repeat`` (n,)
+        ``waveforms`` (n, n_timepoints), ``shots`` (the shot table,
+        docs/shots.md: ``kind``, ``point``, ``repeat``, ``distance``,
+        ``label``), ``distance`` (n,) in mm, ``repeat`` (n,)
         shot index at its distance, ``fs`` in Hz, ``time`` (n_timepoints,) in s,
         ``target``, ``tilt_x`` and ``tilt_y`` (rad), ``temperature`` (°C),
         ``humidity`` (%), ``sound_speed`` (m/s,
@@ -100,10 +103,14 @@ def make_ranging(
     tilt = {"tilt_x": tilt_x, "tilt_y": tilt_y}
     waveforms = sensor.acquire(distance, material, random_state=rng, **tilt)
     tof_oa, tof_us = sensor.arrival_times(distance, material, **tilt)
+    repeat = np.tile(np.arange(int(n_repeats)), distances.size)
     return Bunch(
         waveforms=waveforms,
+        shots=pd.DataFrame({"kind": "ranging", "point": np.repeat(
+            np.arange(distances.size), int(n_repeats)), "repeat": repeat,
+            "distance": distance, "label": material.name}),  # fmt: skip
         distance=distance,
-        repeat=np.tile(np.arange(int(n_repeats)), distances.size),
+        repeat=repeat,
         fs=float(fs),
         time=sensor.time,
         target=material.name,

@@ -48,10 +48,11 @@ __all__ = [
     "ScanWriter",
     "load_scan",
     "save_scan",
+    "shot_table",
 ]
 
 # Keys of load_scan's Bunch that no dataset or attribute of the file replaces.
-_RESERVED = ("DESCR", "attrs", "file", "integrity", "time")
+_RESERVED = ("DESCR", "attrs", "file", "integrity", "shots", "time")
 FORMAT = "pdm2learn-scan"
 FORMAT_VERSION = 2
 _CHUNK_BYTES = 256 * 1024
@@ -591,6 +592,7 @@ def load_scan(path, salvage=False):
         truncated=report.truncated,
     )  # fmt: skip
     shown = None if len(rows) == len(f["waveforms"]) else rows
+    columns = []
     for name, ds in f.items():
         if name in _RESERVED:
             warnings.warn(
@@ -606,6 +608,9 @@ def load_scan(path, salvage=False):
             if values.dtype.kind == "S":
                 values = values.astype(str)
             data[name] = values
+            if name != LOST_FRAMES:
+                columns.append(name)
+    data.shots = shot_table({name: data[name] for name in columns})
     fs = attrs.get("fs")
     if fs:
         data.time = np.arange(f["waveforms"].shape[1]) / fs
@@ -614,6 +619,29 @@ def load_scan(path, salvage=False):
         f"{f['waveforms'].shape[1]} samples" + (f" at {fs:g} Hz" if fs else "") + "."
     )
     return data
+
+
+# Scanners before the one shot table (docs/shots.md) wrote the pose as arrays.
+_OLD_POSE = {"position": ("sx", "sy", "sz"), "target": ("target_sx", "target_sy",
+             "target_sz"), "angle": ("theta",), "target_angle": ("target_theta",)}  # fmt: skip
+
+
+def shot_table(columns):
+    """The shot table (docs/shots.md) of a scan's per-shot arrays.
+
+    One-dimensional arrays become columns as they are; the pose arrays of
+    files written before the shot table (``position``, ``target`` (n, 3),
+    ``angle``, ``target_angle``) are renamed to its columns.
+    """
+    table = {}
+    for name, values in columns.items():
+        names = _OLD_POSE.get(name, (name,))
+        values = np.asarray(values)
+        if values.ndim == 1 and len(names) == 1:
+            table[names[0]] = values
+        elif values.ndim == 2 and values.shape[1] == len(names):
+            table.update(zip(names, values.T, strict=True))
+    return pd.DataFrame(table)
 
 
 def save_scan(path, data, **attrs):
@@ -648,6 +676,11 @@ def save_scan(path, data, **attrs):
     n = len(waveforms)
     arrays, meta = {}, {}
     for key, value in data.items():
+        if isinstance(value, pd.DataFrame) and len(value) == n:
+            # A per-shot table (e.g. ``shots``): one dataset per column.
+            for column in value.columns:
+                arrays.setdefault(str(column), value[column].to_numpy())
+            continue
         if key in _RESERVED:
             continue
         if isinstance(value, str | int | float | bool | np.generic | dict | list):
@@ -655,11 +688,6 @@ def save_scan(path, data, **attrs):
                 meta[key] = _attr(value)
             except TypeError:  # e.g. a list of scene objects: not data
                 pass
-            continue
-        if isinstance(value, pd.DataFrame) and len(value) == n:
-            # A per-shot table (e.g. the stage poses): one dataset per column.
-            for column in value.columns:
-                arrays.setdefault(str(column), value[column].to_numpy())
             continue
         array = np.asarray(value) if hasattr(value, "__len__") else None
         if array is None or array.ndim == 0:

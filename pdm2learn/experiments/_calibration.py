@@ -67,7 +67,7 @@ def calibrate_rig(ranging, rig=None, fs=10e6, random_state=None, **design):
         points) and ``truth`` (the rig's hidden parameters, for scoring).
     """
     data = make_calibration(rig=rig, fs=fs, random_state=random_state, **design)
-    raw = raw_points(data.shots, data.waveforms, ranging)
+    raw = raw_points(data.shots, data.waveforms, ranging, data.fs)
     points = center_points(raw)
     return Bunch(
         calibrator=TurntableCalibrator().fit(points),

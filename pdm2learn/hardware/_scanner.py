@@ -9,7 +9,7 @@ import numpy as np
 from sklearn.utils import Bunch
 
 from pdm2learn.hardware._gcode import check_feedrate
-from pdm2learn.hardware._plans import ScanPlan
+from pdm2learn.hardware._plans import LABEL_BYTES, ScanPlan
 
 __all__ = ["Scanner", "Shot"]
 
@@ -25,14 +25,14 @@ class Shot:
     shot, point, repeat : int
         Index of the shot in the scan, of its plan point, and of the shot at
         that point.
-    frame : int
-    kind : str
-    target : ndarray (3,)
-        Commanded stage position in mm.
+    plan : dict
+        The plan point's columns of the shot table (``kind``, ``frame``,
+        ``row``, ``slice``, commanded ``target_sx`` … ``target_theta``,
+        ``distance``, ``label``: :meth:`ScanPlan.point`).
     position : ndarray (3,)
-        Position read back (``M400`` then ``M114``) in mm.
-    target_angle, angle : float
-        Commanded and read-back turntable angle in rad.
+        Stage position read back (``M400`` then ``M114``) in mm.
+    angle : float
+        Turntable angle read back in rad.
     waveform : ndarray of int16
         ADC codes (times ``lsb`` of the controller: volts).
     fs : float
@@ -53,11 +53,8 @@ class Shot:
     shot: int
     point: int
     repeat: int
-    frame: int
-    kind: str
-    target: np.ndarray
+    plan: dict
     position: np.ndarray
-    target_angle: float
     angle: float
     waveform: np.ndarray
     fs: float
@@ -68,14 +65,16 @@ class Shot:
     clipped: bool
     lost_frames: tuple
 
-    def row(self):
-        """The shot as a mapping of the scan file's fields."""
+    def record(self):
+        """The shot as a row of the shot table (docs/shots.md) plus its waveform."""
+        sx, sy, sz = (float(v) for v in self.position)
         return {
-            name: getattr(self, name)
-            for name in ("shot", "point", "repeat", "frame", "kind", "target",
-                         "position", "target_angle", "angle", "seq", "t_trigger",
-                         "t_host", "n_average", "clipped")
-        } | {"waveforms": self.waveform}  # fmt: skip
+            "shot": self.shot, "point": self.point, "repeat": self.repeat,
+            **self.plan, "sx": sx, "sy": sy, "sz": sz, "theta": float(self.angle),
+            "seq": self.seq, "t_trigger": self.t_trigger, "t_host": self.t_host,
+            "n_average": self.n_average, "clipped": self.clipped,
+            "waveforms": self.waveform,
+        }  # fmt: skip
 
 
 class Scanner:
@@ -194,11 +193,8 @@ class Scanner:
             position, read_angle = here
             wave = self.sensor.acquire(software_trigger=self.software_trigger)
             yield Shot(
-                shot=index, point=point, repeat=repeat,
-                frame=int(plan.frames[point]), kind=plan.kinds[point],
-                target=plan.targets[point].copy(), position=position,
-                target_angle=float(plan.angles[point]), angle=read_angle,
-                waveform=wave.samples, fs=wave.fs, seq=wave.seq,
+                shot=index, point=point, repeat=repeat, plan=plan.point(point),
+                position=position, angle=read_angle, waveform=wave.samples, fs=wave.fs, seq=wave.seq,
                 t_trigger=wave.t_trigger, t_host=wave.t_host,
                 n_average=wave.n_average, clipped=wave.clipped,
                 lost_frames=wave.lost,
@@ -285,7 +281,7 @@ class Scanner:
                     raise
                 if len(writer):
                     start = int(writer.column("shot")[-1]) + 1
-                    angle = float(writer.column("angle")[-1])
+                    angle = float(writer.column("theta")[-1])
             lost = []
             try:
                 # A complete file has nothing left to do: the rig is not touched.
@@ -297,7 +293,7 @@ class Scanner:
                         )
                     elif shot.shot == start:  # the sensor is configured now
                         self._check_same(path, writer.attrs, self._measured())
-                    writer.append(shot.row(), shot.lost_frames)
+                    writer.append(shot.record(), shot.lost_frames)
                     lost.extend(shot.lost_frames)
                     if progress is not None:
                         progress(shot.shot + 1, total)
@@ -353,12 +349,16 @@ class Scanner:
 
     def _fields(self):
         n = int(self.n_samples)
+        # The shot table's columns (docs/shots.md), then the waveforms.
         return {
             "shot": ("i8", ()), "point": ("i8", ()), "repeat": ("i4", ()),
-            "frame": ("i4", ()), "kind": ("S8", ()), "target": ("f8", (3,)),
-            "position": ("f8", (3,)), "target_angle": ("f8", ()),
-            "angle": ("f8", ()), "seq": ("u4", ()), "t_trigger": ("f8", ()),
-            "t_host": ("f8", ()), "n_average": ("u2", ()), "clipped": ("?", ()),
+            "kind": ("S8", ()), "frame": ("i4", ()), "row": ("i4", ()),
+            "slice": ("i4", ()), "target_sx": ("f8", ()), "target_sy": ("f8", ()),
+            "target_sz": ("f8", ()), "target_theta": ("f8", ()),
+            "distance": ("f8", ()), "label": (f"S{LABEL_BYTES}", ()), "sx": ("f8", ()),
+            "sy": ("f8", ()), "sz": ("f8", ()), "theta": ("f8", ()),
+            "seq": ("u4", ()), "t_trigger": ("f8", ()), "t_host": ("f8", ()),
+            "n_average": ("u2", ()), "clipped": ("?", ()),
             "waveforms": ("i2", (n,)),
         }  # fmt: skip
 
