@@ -10,12 +10,13 @@ passing fail the suite, so the list cannot go stale.
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from pdm2learn.fusion import ModalityFusion
-from pdm2learn.preprocessing import BandPassFilter
+from pdm2learn.preprocessing import BandPassFilter, TimeWindow
 from pdm2learn.rectification import PolynomialRectifier
 from pdm2learn.tof import CrossCorrelationToF
 
 ESTIMATORS = [
     BandPassFilter(fs=1.0, low=0.1, high=0.3),
+    TimeWindow(fs=1.0, start=0.0, stop=1.0),
     CrossCorrelationToF(
         fs=1.0, oa_window=(0.0, 2.0), us_window=(0.0, 2.0), template_duration=1.0
     ),

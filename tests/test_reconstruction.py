@@ -19,7 +19,8 @@ def chain():
     train = make_ranging(distances=np.arange(6.0, 18.01, 0.5), random_state=1)
     ranging = make_ranging_pipeline(train.fs).fit(train.waveforms, train.distance)
     rig_scan = make_calibration(random_state=0)
-    points = center_points(raw_points(rig_scan.shots, rig_scan.waveforms, ranging, rig_scan.fs))
+    raw = raw_points(rig_scan.shots, rig_scan.waveforms, ranging, rig_scan.fs)
+    points = center_points(raw)
     return ranging, TurntableCalibrator().fit(points)
 
 
@@ -101,7 +102,8 @@ def test_bottle_bias_is_the_axis_extrapolated_to_the_scan_height(chain):
     # the ranging and the scanner geometry are not the cause.
     ranging, low = chain
     rig_scan = make_calibration(edge_height=100.0, random_state=0)
-    points = center_points(raw_points(rig_scan.shots, rig_scan.waveforms, ranging, rig_scan.fs))
+    raw = raw_points(rig_scan.shots, rig_scan.waveforms, ranging, rig_scan.fs)
+    points = center_points(raw)
     high = TurntableCalibrator().fit(points)
     result = {}
     for label, calibrator in (("low", low), ("high", high)):

@@ -135,8 +135,9 @@ def make_materials(
     distances = np.concatenate(distances)
     return Bunch(
         waveforms=waveforms,
-        shots=pd.DataFrame({"kind": "material", "distance": distances,
-                            "label": targets}),  # fmt: skip
+        shots=pd.DataFrame(
+            {"kind": "material", "distance": distances, "label": targets}
+        ),
         target=np.array(targets),
         target_names=np.array(names),
         distance=distances,

@@ -106,9 +106,15 @@ def make_ranging(
     repeat = np.tile(np.arange(int(n_repeats)), distances.size)
     return Bunch(
         waveforms=waveforms,
-        shots=pd.DataFrame({"kind": "ranging", "point": np.repeat(
-            np.arange(distances.size), int(n_repeats)), "repeat": repeat,
-            "distance": distance, "label": material.name}),  # fmt: skip
+        shots=pd.DataFrame(
+            {
+                "kind": "ranging",
+                "point": np.repeat(np.arange(distances.size), int(n_repeats)),
+                "repeat": repeat,
+                "distance": distance,
+                "label": material.name,
+            }
+        ),
         distance=distance,
         repeat=repeat,
         fs=float(fs),

@@ -622,8 +622,20 @@ def load_scan(path, salvage=False):
 
 
 # Scanners before the one shot table (docs/shots.md) wrote the pose as arrays.
-_OLD_POSE = {"position": ("sx", "sy", "sz"), "target": ("target_sx", "target_sy",
-             "target_sz"), "angle": ("theta",), "target_angle": ("target_theta",)}  # fmt: skip
+_OLD_POSE = {
+    "position": ("sx", "sy", "sz"),
+    "target": ("target_sx", "target_sy", "target_sz"),
+    "angle": ("theta",),
+    "target_angle": ("target_theta",),
+}
+
+
+# The shot table's columns in their documented order (docs/shots.md).
+SHOT_COLUMNS = (
+    "shot", "point", "repeat", "kind", "frame", "row", "slice", "sx", "sy", "sz",
+    "theta", "target_sx", "target_sy", "target_sz", "target_theta", "distance",
+    "label", "seq", "t_trigger", "t_host", "n_average", "clipped",
+)  # fmt: skip
 
 
 def shot_table(columns):
@@ -641,7 +653,9 @@ def shot_table(columns):
             table[names[0]] = values
         elif values.ndim == 2 and values.shape[1] == len(names):
             table.update(zip(names, values.T, strict=True))
-    return pd.DataFrame(table)
+    others = sorted(set(table) - set(SHOT_COLUMNS))
+    order = [c for c in SHOT_COLUMNS if c in table] + others
+    return pd.DataFrame({c: table[c] for c in order})
 
 
 def save_scan(path, data, **attrs):

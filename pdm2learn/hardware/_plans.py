@@ -309,16 +309,15 @@ class ScanPlan:
         for frame, depth in enumerate(tip_depths):
             for row, dz in enumerate(offsets):
                 xs = (offsets if row % 2 == 0 else offsets[::-1]) + tip[0]
-                add(frame, row, "tip", 0.0, np.column_stack(
-                    [xs, np.full(xs.size, tip[1] - depth), np.full(xs.size, tip[2] + dz)]
-                ))  # fmt: skip
+                y, z = np.full(xs.size, tip[1] - depth), np.full(xs.size, tip[2] + dz)
+                add(frame, row, "tip", 0.0, np.column_stack([xs, y, z]))
         heights = _grid(edge_rows, row_spacing) + edge_height
         across = _grid(max(1, round(row_span / row_step) + 1), row_step)
         center = np.asarray(center, dtype=float)
         for j, theta in enumerate(np.atleast_1d(angles).astype(float)):
             c, s = np.cos(theta), np.sin(theta)
-            rel = np.asarray(edge, dtype=float) - center
-            ex, ey = center + [c * rel[0] - s * rel[1], s * rel[0] + c * rel[1]]
+            rx, ry = np.asarray(edge, dtype=float) - center
+            ex, ey = center + np.array([c * rx - s * ry, s * rx + c * ry])
             y = ey - edge_radius - edge_depth
             for row, z in enumerate(heights):
                 xs = (across if row % 2 == 0 else across[::-1]) + ex
@@ -376,9 +375,11 @@ class ScanPlan:
         """
         across = _grid(max(1, round(span / step) + 1), step) + wire[0]
         depths = np.atleast_1d(np.asarray(depths, dtype=float))
-        parts = [np.column_stack([across, np.full(across.size, wire[1] - d),
-                                  np.full(across.size, z)]) for d in depths]  # fmt: skip
         n = across.size
+        parts = [
+            np.column_stack([across, np.full(n, wire[1] - d), np.full(n, z)])
+            for d in depths
+        ]
         return cls(np.concatenate(parts), kinds=["wire"] * (n * depths.size),
                    rows=np.repeat(np.arange(depths.size), n),
                    distances=np.repeat(depths, n), name=name)  # fmt: skip

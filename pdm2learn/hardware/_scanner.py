@@ -109,12 +109,15 @@ class Scanner:
         trigger (false).
     temperature : float or None, default=None
         Air temperature in °C to record if the controller has no sensor.
+    provenance : dict or None, default=None
+        What made the scans, recorded in every file (JSON-able): the source's
+        name and, for a simulated scene, the scene with its truth.
     """
 
     def __init__(
         self, motion, sensor, turntable=None, *, fs=10e6, n_samples=3200,
         n_average=1, shots_per_point=1, feedrate=50.0, settle=0.0, home=True,
-        software_trigger=True, temperature=None,
+        software_trigger=True, temperature=None, provenance=None,
     ):  # fmt: skip
         if int(shots_per_point) != shots_per_point or shots_per_point < 1:
             raise ValueError(
@@ -132,6 +135,7 @@ class Scanner:
         self.home = home
         self.software_trigger = software_trigger
         self.temperature = temperature
+        self.provenance = provenance
         self.metadata = {}
 
     def __repr__(self):
@@ -194,7 +198,8 @@ class Scanner:
             wave = self.sensor.acquire(software_trigger=self.software_trigger)
             yield Shot(
                 shot=index, point=point, repeat=repeat, plan=plan.point(point),
-                position=position, angle=read_angle, waveform=wave.samples, fs=wave.fs, seq=wave.seq,
+                position=position, angle=read_angle, waveform=wave.samples,
+                fs=wave.fs, seq=wave.seq,
                 t_trigger=wave.t_trigger, t_host=wave.t_host,
                 n_average=wave.n_average, clipped=wave.clipped,
                 lost_frames=wave.lost,
@@ -368,7 +373,8 @@ class Scanner:
             **self._requested(plan),
             "n_planned": self.n_shots(plan),
             "feedrate": self.feedrate,
-            "source": "pdm2learn.hardware.Scanner",
+            "source": "scanner",
+            **(self.provenance or {}),
         }
 
 

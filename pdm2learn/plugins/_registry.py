@@ -173,7 +173,8 @@ def load(stage, name):
     Returns
     -------
     cls : type
-        A subclass of :class:`sklearn.base.BaseEstimator`.
+        A subclass of :class:`sklearn.base.BaseEstimator` (of
+        :class:`pdm2learn.sources.Source` for the ``sources`` stage).
 
     Raises
     ------
@@ -205,12 +206,21 @@ def load(stage, name):
         raise PluginLoadError(
             f"Could not load {where}: {type(exc).__name__}: {exc}"
         ) from exc
-    if not (isinstance(obj, type) and issubclass(obj, BaseEstimator)):
+    base, base_name = _base_class(group)
+    if not (isinstance(obj, type) and issubclass(obj, base)):
         raise PluginLoadError(
-            f"Could not load {where}: it is {obj!r}, not a subclass of "
-            f"sklearn.base.BaseEstimator."
+            f"Could not load {where}: it is {obj!r}, not a subclass of {base_name}."
         )
     return obj
+
+
+def _base_class(group):
+    """What a plugin of ``group`` must subclass: a source, or an estimator."""
+    if group == _GROUP_PREFIX + "sources":
+        from pdm2learn.sources import Source
+
+        return Source, "pdm2learn.sources.Source"
+    return BaseEstimator, "sklearn.base.BaseEstimator"
 
 
 def load_all(stage):
