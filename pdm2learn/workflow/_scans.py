@@ -3,6 +3,7 @@
 from pathlib import Path
 
 import numpy as np
+from sklearn.utils import Bunch
 
 __all__ = ["as_scan", "check_same_rate", "select"]
 
@@ -19,7 +20,7 @@ def as_scan(scan):
             f"A scan needs {', '.join(missing)}: pass a scan file's path, "
             "load_scan(path), or a virtual dataset such as make_ranging(...)."
         )
-    return scan
+    return scan if isinstance(scan, Bunch) else Bunch(**scan)
 
 
 def select(scan, kinds, what):
