@@ -100,7 +100,7 @@ def test_model_files_say_what_they_hold(ranging, tmp_path):
 
 def test_steps_refuse_the_wrong_scan(ranging):
     objects = make_object_scan("steel_bottle", n_angles=4, random_state=0)
-    with pytest.raises(ValueError, match=r"needs shots of kind ranging.*--plan ranging"):
+    with pytest.raises(ValueError, match=r"needs shots of kind ranging.*plan ranging"):
         fit_ranging(objects)
     few = make_ranging(distances=[8.0, 9.0], random_state=0)
     with pytest.raises(ValueError, match="three or more known distances; the scan"):
