@@ -2,11 +2,11 @@
 
 import numpy as np
 import pandas as pd
-from sklearn.utils import Bunch, check_random_state
+from sklearn.utils import check_random_state
 
-from pdm2learn.calibration import TurntableCalibrator, center_points, raw_points
+from pdm2learn import workflow
+from pdm2learn.calibration import TurntableCalibrator
 from pdm2learn.datasets import make_calibration, make_ranging
-from pdm2learn.pipeline import make_ranging_pipeline
 
 __all__ = [
     "calibrate_rig",
@@ -36,7 +36,7 @@ def fit_ranging(fs=10e6, random_state=None):
         A fitted :func:`~pdm2learn.pipeline.make_ranging_pipeline`.
     """
     train = make_ranging(distances=RANGING_DISTANCES, fs=fs, random_state=random_state)
-    return make_ranging_pipeline(fs).fit(train.waveforms, train.distance)
+    return workflow.fit_ranging(train)
 
 
 def calibrate_rig(ranging, rig=None, fs=10e6, random_state=None, **design):
@@ -67,14 +67,9 @@ def calibrate_rig(ranging, rig=None, fs=10e6, random_state=None, **design):
         points) and ``truth`` (the rig's hidden parameters, for scoring).
     """
     data = make_calibration(rig=rig, fs=fs, random_state=random_state, **design)
-    raw = raw_points(data.shots, data.waveforms, ranging, data.fs)
-    points = center_points(raw)
-    return Bunch(
-        calibrator=TurntableCalibrator().fit(points),
-        points=points,
-        raw=raw,
-        truth=data.truth,
-    )
+    result = workflow.calibrate(data, ranging)
+    result.truth = data.truth
+    return result
 
 
 def calibration_errors(v, n, center, truth):

@@ -1,14 +1,12 @@
 """The paper's reconstruction experiments (§V-D/E): block and household objects."""
 
-import warnings
-
 import numpy as np
-import pandas as pd
 from sklearn.utils import Bunch, check_random_state
 
 from pdm2learn.datasets import make_object_scan
 from pdm2learn.experiments._calibration import calibrate_rig, fit_ranging
-from pdm2learn.reconstruction import Reconstructor, contour_error, register_contour
+from pdm2learn.reconstruction import register_contour
+from pdm2learn.workflow import reconstruct
 
 __all__ = [
     "HOUSEHOLD_OBJECTS",
@@ -25,8 +23,6 @@ HOUSEHOLD_OBJECTS = (
     "apple",
     "black_foam",
 )
-MODALITIES = ("oa", "us")
-
 
 def axis_std(calibrator, height):
     """Standard deviation of the calibrated axis position at a stage height.
@@ -112,33 +108,19 @@ def reconstruct_object(
         calibrator = calibrate_rig(ranging, rig=rig, fs=fs, random_state=rng)
         calibrator = calibrator.calibrator
     scan = make_object_scan(name, n_angles=n_angles, rig=rig, fs=fs, random_state=rng)
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", "Column .* has no readings", UserWarning)
-        distance = ranging.transform(scan.waveforms)
-    shots = scan.shots.assign(d_oa=distance[:, 0], d_us=distance[:, 1])
-    points = Reconstructor(calibrator).fit(shots).transform(shots)
-    points["error"] = np.nan
-    rows = []
-    for m in MODALITIES:
-        chosen = (points["modality"] == m).to_numpy()
-        if not chosen.any():
-            continue
-        error = contour_error(points.loc[chosen, ["x", "y"]], scan.contour)
-        points.loc[chosen, "error"] = error
-        rows.append((m, int(chosen.sum()), error.mean(), error.std(), error.max()))
-    errors = pd.DataFrame(rows, columns=["modality", "n_points", "mean", "std", "max"])
+    result = reconstruct(scan, ranging, calibrator, contour=scan.contour)
     return Bunch(
-        points=points.reset_index(drop=True),
-        errors=errors.set_index("modality"),
-        axis_std=axis_std(calibrator, shots["sz"].mean()),
+        points=result.points,
+        errors=result.errors,
+        axis_std=axis_std(calibrator, result.shots["sz"].mean()),
         contour=scan.contour,
-        shots=shots,
+        shots=result.shots,
         calibrator=calibrator,
         ranging=ranging,
         name=name,
         DESCR=(
-            f"Reconstruction of {name}: {len(shots)} shots, responding "
-            f"modalities {', '.join(errors['modality']) or 'none'}."
+            f"Reconstruction of {name}: {len(result.shots)} shots, responding "
+            f"modalities {', '.join(result.errors.index) or 'none'}."
         ),
     )
 

@@ -1,5 +1,7 @@
 """Object contours from a recorded turntable scan (paper §V-E)."""
 
+import warnings
+
 import numpy as np
 import pandas as pd
 from sklearn.utils import Bunch
@@ -31,32 +33,38 @@ def reconstruct(scan, ranging, calibrator, contour=None):
     result : Bunch
         ``shots`` (the object shots with ``d_oa``, ``d_us``, ``d`` in mm),
         ``points`` (``shot``, ``modality``, ``slice``, ``x``, ``y``, ``z`` in
-        mm), ``contours`` (``{(modality, slice): (n, 3) array}``) and
-        ``errors`` (per modality: ``n_points``, ``mean``, ``std`` in mm of the
-        distance to the true contour after registration; empty without one).
+        mm, and ``error``: the distance in mm to the true contour after
+        registration, ``NaN`` without one), ``contours`` (``{(modality,
+        slice): (n, 3) array}``), ``contour`` (the true cross-section or
+        None), ``errors`` (per responding modality: ``n_points``, ``mean``,
+        ``std``, ``max`` of ``error`` in mm; empty without a true contour) and
+        ``reconstructor``.
     """
     scan = as_scan(scan)
     check_same_rate(scan, ranging, "ranging pipeline")
     shots, waveforms = select(scan, ("object",), "A reconstruction")
-    distances = pd.DataFrame(
-        ranging.transform(waveforms), columns=ranging.get_feature_names_out()
-    )
-    shots = shots.join(distances)
+    with warnings.catch_warnings():
+        # A modality the object does not answer (glass: no OA) is expected;
+        # it shows as a missing row of ``errors``, not as a warning.
+        warnings.filterwarnings("ignore", "Column .* has no readings", UserWarning)
+        distances = ranging.transform(waveforms)
+    shots = shots.join(pd.DataFrame(distances, columns=ranging.get_feature_names_out()))
     reconstructor = Reconstructor(calibrator).fit(shots)
     points = reconstructor.transform(shots)
+    points["error"] = np.nan
     truth = _true_contour(scan) if contour is None else np.asarray(contour, float)
     errors = []
-    if truth is not None:
-        for modality, group in points.groupby("modality"):
-            e = contour_error(group[["x", "y"]].to_numpy(float), truth)
-            errors.append((modality, len(group), e.mean(), e.std()))
+    for modality, group in points.groupby("modality") if truth is not None else ():
+        e = contour_error(group[["x", "y"]].to_numpy(float), truth)
+        points.loc[group.index, "error"] = e
+        errors.append((modality, len(group), e.mean(), e.std(), e.max()))
+    columns = ["modality", "n_points", "mean", "std", "max"]
     return Bunch(
         shots=shots,
         points=points,
         contours=reconstructor.contours(points),
-        errors=pd.DataFrame(
-            errors, columns=["modality", "n_points", "mean", "std"]
-        ).set_index("modality"),
+        contour=truth,
+        errors=pd.DataFrame(errors, columns=columns).set_index("modality"),
         reconstructor=reconstructor,
     )
 
