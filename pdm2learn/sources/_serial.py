@@ -64,3 +64,4 @@ class SerialRig(Source):
         if self._scanner is not None:
             self._scanner.motion.close()
             self._scanner.sensor.close()
+            self._scanner = None
