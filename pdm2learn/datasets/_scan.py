@@ -234,7 +234,7 @@ class ScanWriter:
             self._lock.release()
 
     @classmethod
-    def open(cls, path, lock=None):
+    def open(cls, path, lock=None, salvage=False):
         """Open an existing scan file for appending.
 
         The file is checked first (see :func:`load_scan`); a damaged file is
@@ -243,11 +243,25 @@ class ScanWriter:
         rewritten from its content (checked intact) under the write lock,
         keeping its permissions.
 
+        Parameters
+        ----------
+        path : str or Path
+        lock : ScanLock or None, default=None
+            As for :class:`ScanWriter`.
+        salvage : bool, default=False
+            Rewrite a damaged file with only its intact shots (checksums
+            verified; a warning says how many were dropped) and append to
+            that. The rewrite goes to a new file in the same folder, is
+            synced to disk and renamed over the old one under the write lock,
+            keeping its permissions: whenever the process dies, either the
+            old file or the new one is complete.
+
         Raises
         ------
         ScanFileDamaged
             If the file is truncated, unreadable or holds a shot that fails
-            its checksum.
+            its checksum, and ``salvage`` is false, or it cannot be salvaged
+            (its structures are lost).
         ScanFileInUse
             If another process is writing it.
         """
@@ -255,7 +269,7 @@ class ScanWriter:
         self.path = Path(path)
         self._take_lock(lock)
         try:
-            self._file = _open_for_append(self.path)
+            self._file = _open_for_append(self.path, salvage)
         except BaseException:
             self._release_lock()
             raise
@@ -340,20 +354,35 @@ def _n_rows(f):
     return min((len(ds) for name, ds in f.items() if name != LOST_FRAMES), default=0)
 
 
-def _open_for_append(path):
+def _open_for_append(path, salvage=False):
     """The checked file opened for appending (the caller holds the lock)."""
     report = _inspect(path, locked=True)
     problem = _damage(report)
-    if problem:
+    if problem and (not salvage or _unsalvageable(report)):
+        how = (
+            "no shot can be read from it safely, so it cannot be salvaged either; "
+            "restore it from a copy or record the scan into a new file"
+            if salvage
+            else "resume with salvage=True (pdm2 scan --resume --salvage) to "
+            "rewrite it with them and record the rest, or read them with "
+            "load_scan(path, salvage=True)"
+        )
         raise ScanFileDamaged(
             f"{path} is damaged ({problem}); it cannot be continued. "
-            f"{report.n_intact} shot(s) are intact: read them with "
-            "load_scan(path, salvage=True) and record the rest into a new file."
+            f"{report.n_intact} shot(s) are intact: {how}."
+        )
+    if problem:
+        rows = np.setdiff1d(np.arange(report.n_rows), report.damaged)
+        _rewrite(path, rows)
+        warnings.warn(
+            f"{path} was damaged ({problem}): rewritten with its {len(rows)} "
+            f"intact shot(s), {report.n_rows - len(rows)} dropped.",
+            stacklevel=3,
         )
     try:
         f = h5py.File(path, "a", libver="latest")
     except OSError:
-        _repair(path)
+        _rewrite(path)
         f = h5py.File(path, "a", libver="latest")
     if f.attrs.get("format") != FORMAT:
         f.close()
@@ -364,24 +393,50 @@ def _open_for_append(path):
     return f
 
 
-def _repair(path):
-    """Rewrite a file left marked open by a killed writer (read through SWMR).
+def _unsalvageable(report):
+    """Whether no shot of a damaged file can be told intact."""
+    return bool(report.error) or (report.truncated and not report.checksummed)
 
-    Only under the write lock: no other writer can be using the file replaced.
+
+def _rewrite(path, rows=None):
+    """Replace ``path`` by a copy holding only ``rows`` (default all) of each shot.
+
+    Only under the write lock: no other writer can be using the file
+    replaced. Used for a file left marked open by a killed writer (read
+    through SWMR) and to salvage a damaged one. The copy is written to a new
+    file in the same folder, synced, then renamed over the old one (atomic),
+    and the folder synced: at every moment one complete file is at ``path``.
     """
-    with h5py.File(path, "r", swmr=True) as src:
-        fd, tmp = tempfile.mkstemp(suffix=".h5", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        with h5py.File(path, "r", swmr=True) as src:
+            n = _n_rows(src)
+            keep = np.arange(n) if rows is None else np.asarray(rows, dtype=int)
+            with h5py.File(tmp, "w", libver="latest") as dst:
+                for key, value in src.attrs.items():
+                    dst.attrs[key] = value
+                for name, ds in src.items():
+                    data = ds[()] if name == LOST_FRAMES else ds[:n][keep]
+                    dst.create_dataset(
+                        name, data=data, maxshape=(None, *ds.shape[1:]),
+                        chunks=ds.chunks,
+                    )  # fmt: skip
+        shutil.copymode(path, tmp)  # mkstemp makes it 0600
+        _fsync(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    _fsync(path.parent)
+
+
+def _fsync(path):
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
         os.close(fd)
-        with h5py.File(tmp, "w", libver="latest") as dst:
-            for key, value in src.attrs.items():
-                dst.attrs[key] = value
-            for name, ds in src.items():
-                data = ds[()]
-                dst.create_dataset(
-                    name, data=data, maxshape=(None, *ds.shape[1:]), chunks=ds.chunks
-                )
-    shutil.copymode(path, tmp)  # mkstemp makes it 0600
-    os.replace(tmp, path)
 
 
 def _inspect(path, locked=False):
@@ -397,6 +452,11 @@ def _inspect(path, locked=False):
         raise FileNotFoundError(f"{path}: no such scan file.")
     size = path.stat().st_size
     stored = _scan_check.superblock_eof(path)
+    if stored is None and size and _scan_check.cut_in_superblock(path):
+        raise ScanFileDamaged(
+            f"{path} is damaged (truncated: {size} bytes on disk, inside its "
+            "HDF5 superblock); no shot can be read from it; restore it from a copy."
+        )
     if stored is None:
         raise ValueError(
             f"{path} is not a pdm2learn scan file (not HDF5: no superblock at "
@@ -546,7 +606,7 @@ def load_scan(path, salvage=False):
     """
     report = _inspect(path)
     problem = _damage(report)
-    unsalvageable = report.error or (report.truncated and not report.checksummed)
+    unsalvageable = _unsalvageable(report)
     if problem and (not salvage or unsalvageable):
         how = (
             "no shot can be read from it safely; restore it from a copy"

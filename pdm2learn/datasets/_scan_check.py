@@ -49,6 +49,14 @@ def superblock_eof(path):
     return base + eof
 
 
+def cut_in_superblock(path):
+    """Whether the file is an HDF5 file cut before its superblock ended."""
+    with open(path, "rb") as f:
+        head = f.read(64)
+    n = min(len(head), len(_SIGNATURE))
+    return len(head) < 48 and head[:n] == _SIGNATURE[:n]
+
+
 def row_bytes(values):
     """The bytes a row's checksum covers: little-endian, C order."""
     dtype = values.dtype

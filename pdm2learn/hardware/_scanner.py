@@ -177,20 +177,24 @@ class Scanner:
         }
         return self.metadata
 
-    def scan(self, plan, start=0, angle=0.0):
+    def scan(self, plan, start=0, angle=0.0, indices=None):
         """Run ``plan`` from shot ``start``; yield each :class:`Shot` as it comes.
 
         ``angle`` (rad) is where the table stands now (0 for a new scan).
+        ``indices`` (ascending shot indices), if given, are the shots taken
+        instead of ``start`` onwards: a resume re-records the missing ones.
         """
         if not isinstance(plan, ScanPlan):
             raise TypeError(f"plan must be a ScanPlan, got {type(plan).__name__}.")
         self.prepare(angle)
         spp = self.shots_per_point
-        here = None
-        for index in range(start, self.n_shots(plan)):
-            point, repeat = divmod(index, spp)
-            if here is None or repeat == 0:
-                here = self._go(plan, point)
+        if indices is None:
+            indices = range(start, self.n_shots(plan))
+        here, here_point = None, None
+        for index in indices:
+            point, repeat = divmod(int(index), spp)
+            if point != here_point:
+                here, here_point = self._go(plan, point), point
             position, read_angle = here
             wave = self.sensor.acquire(software_trigger=self.software_trigger)
             yield Shot(
@@ -220,7 +224,7 @@ class Scanner:
             time.sleep(self.settle)
         return np.array([pos.x, pos.y, pos.z]), angle
 
-    def acquire(self, plan, path, resume=False, progress=None):
+    def acquire(self, plan, path, resume=False, progress=None, salvage=False):
         """Run ``plan``, appending every shot to the scan file ``path``.
 
         Each shot is written with its checksum and flushed as it arrives, so
@@ -230,7 +234,9 @@ class Scanner:
         path is refused at once. ``resume=True`` continues from what the file
         holds, and only with the same acquisition: the plan, ``fs``,
         ``n_samples``, ``n_average``, ``shots_per_point`` and the sensor's
-        sample rate and volts per code must match the file's.
+        sample rate and volts per code must match the file's. Every planned
+        shot the file does not hold (its ``shot`` column says which it holds)
+        is recorded, in plan order, after those it holds.
 
         Parameters
         ----------
@@ -239,7 +245,14 @@ class Scanner:
         resume : bool, default=False
             Continue an existing file; without it an existing file is an error.
         progress : callable or None
-            Called as ``progress(done, total)`` after every shot.
+            Called as ``progress(done, total)`` after every shot is flushed
+            (``done``: shots in the file).
+        salvage : bool, default=False
+            On resume, a damaged file (torn, zeroed or truncated shots) is
+            rewritten with only its intact shots, under the write lock and
+            without a moment where neither the old nor the new file is
+            complete (see ``ScanWriter.open``); the dropped shots are then
+            recorded again with the others missing.
 
         Returns
         -------
@@ -255,7 +268,8 @@ class Scanner:
             On resume, the file was recorded with other settings (each
             difference is named).
         pdm2learn.datasets.ScanFileDamaged
-            On resume, the file is damaged; nothing is appended to it.
+            On resume, the file is damaged and ``salvage`` is false (or its
+            structures are lost); nothing is appended to it.
         pdm2learn.datasets.ScanFileInUse
             Another process is writing ``path``.
         """
@@ -270,37 +284,37 @@ class Scanner:
                 "create it or choose another output path."
             )
         with ScanLock(path) as lock:
-            writer, start, angle = None, 0, 0.0
+            writer, todo, angle = None, range(total), 0.0
             if path.exists():
                 if not resume:
                     raise FileExistsError(
                         f"{path} exists; pass resume=True to continue it or "
                         "choose another path."
                     )
-                writer = ScanWriter.open(path, lock=lock)
+                writer = ScanWriter.open(path, lock=lock, salvage=salvage)
                 try:
                     self._check_same(path, writer.attrs, self._requested(plan))
                 except BaseException:
                     writer.close()
                     raise
                 if len(writer):
-                    start = int(writer.column("shot")[-1]) + 1
+                    todo = np.setdiff1d(todo, writer.column("shot"))
                     angle = float(writer.column("angle")[-1])
             lost = []
             try:
                 # A complete file has nothing left to do: the rig is not touched.
-                shots = self.scan(plan, start, angle) if start < total else ()
+                shots = self.scan(plan, angle=angle, indices=todo) if len(todo) else ()
                 for shot in shots:
                     if writer is None:
                         writer = ScanWriter(
                             path, self._fields(), self._attrs(plan), lock=lock
                         )
-                    elif shot.shot == start:  # the sensor is configured now
+                    elif shot.shot == todo[0]:  # the sensor is configured now
                         self._check_same(path, writer.attrs, self._measured())
                     writer.append(shot.row(), shot.lost_frames)
                     lost.extend(shot.lost_frames)
                     if progress is not None:
-                        progress(shot.shot + 1, total)
+                        progress(len(writer), total)
                 n_recorded = len(writer) if writer is not None else 0
             finally:
                 if writer is not None:
