@@ -35,6 +35,16 @@ def load_ts(path, dtype=np.float64):
     >>> X.shape, sorted(set(y.tolist()))
     ((50, 150), ['1', '2'])
     """
+    try:
+        return _read_ts(path, dtype)
+    except UnicodeDecodeError as exc:
+        raise ValueError(
+            f"{path}: not a .ts file: it is not UTF-8 text (byte "
+            f"{exc.object[exc.start]:#04x} is not valid there); check the path."
+        ) from None
+
+
+def _read_ts(path, dtype):
     header, rows, labels = {}, [], []
     in_data = False
     # utf-8-sig: files saved by Windows tools start with a byte-order mark.
