@@ -171,10 +171,10 @@ def test_load_all_skips_broken_plugin_with_warning(install):
 
 @pytest.mark.parametrize("target", ["mypkg_obj:not_an_estimator", "mypkg_obj:np"])
 def test_non_estimator_plugin_is_rejected(install, target):
-    install({"pdm2learn.sources": {"odd": target}}, {"mypkg_obj": GOOD_MODULE})
+    install({"pdm2learn.tof": {"odd": target}}, {"mypkg_obj": GOOD_MODULE})
 
     with pytest.raises(PluginLoadError, match=r"not a subclass of.*BaseEstimator"):
-        load("sources", "odd")
+        load("tof", "odd")
 
 
 def test_unknown_name_lists_known_names(install):
@@ -183,11 +183,11 @@ def test_unknown_name_lists_known_names(install):
         {},
     )
 
-    # No built-in source is registered, so the known names are exactly these.
+    # The known names are the third party's and the built-in sources, sorted.
     with pytest.raises(
         ValueError,
         match=r"Unknown pdm2learn\.sources plugin 'gamma'; "
-        r"known: 'alpha', 'beta'\..*entry-points",
+        r"known: 'alpha', 'beta', .*'serial'.*entry-points",
     ):
         load("sources", "gamma")
 

@@ -8,7 +8,8 @@ party's, so ``pdm2 scan --source NAME`` finds both alike.
 """
 
 from pdm2learn.sources._base import CAPABILITIES, Source
+from pdm2learn.sources._emulated import EmulatedRig
 from pdm2learn.sources._replay import ReplayRig
 from pdm2learn.sources._serial import SerialRig
 
-__all__ = ["CAPABILITIES", "ReplayRig", "SerialRig", "Source"]
+__all__ = ["CAPABILITIES", "EmulatedRig", "ReplayRig", "SerialRig", "Source"]

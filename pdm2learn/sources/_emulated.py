@@ -59,7 +59,8 @@ class EmulatedRig(SerialRig):
                 self.flavour, scene=self.scene, faults=self.faults,
                 time_scale=self.time_scale, seed=self.seed,
             ).start()  # fmt: skip
-            self.motion_port, self.sensor_port = self.rig.motion_port, self.rig.sensor_port
+            self.motion_port = self.rig.motion_port
+            self.sensor_port = self.rig.sensor_port
         return super().scanner()
 
     def metadata(self):
