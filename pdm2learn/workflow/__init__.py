@@ -14,13 +14,15 @@ it needs from the shot table (docs/shots.md) by their ``kind``:
    (``material`` shots, ``label`` classes) → a classifier and its predictions.
 
 :func:`save_model` / :func:`load_model` keep fitted models with their
-provenance. The ``pdm2 fit``, ``calibrate``, ``reconstruct`` and ``classify``
+provenance; :func:`run_job` records and runs all four on a rig with a scene
+(``make demo``). The ``pdm2 fit``, ``calibrate``, ``reconstruct`` and ``classify``
 commands are these functions on files.
 """
 
 from pdm2learn.workflow._artifacts import load_model, save_model
 from pdm2learn.workflow._calibrate import calibrate
 from pdm2learn.workflow._classify import predict_materials, train_classifier
+from pdm2learn.workflow._job import run_job
 from pdm2learn.workflow._ranging import fit_ranging
 from pdm2learn.workflow._reconstruct import reconstruct
 
@@ -30,6 +32,7 @@ __all__ = [
     "load_model",
     "predict_materials",
     "reconstruct",
+    "run_job",
     "save_model",
     "train_classifier",
 ]
