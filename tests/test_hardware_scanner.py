@@ -176,28 +176,21 @@ def test_disconnect_error_names_the_port(tmp_path):
 
 
 def test_cli_scan_emulated_and_resume(tmp_path, capsys):
-    import argparse
+    from pdm2learn.cli import build_parser, main
 
-    from pdm2learn.hardware._cli import add_emulate_parser, add_scan_parser
-
-    parser = argparse.ArgumentParser(prog="pdm2")
-    sub = parser.add_subparsers()
-    add_scan_parser(sub)
-    add_emulate_parser(sub)
     out = tmp_path / "cli.h5"
     argv = ["scan", "--emulate", "--angles", "0:360:90", "--z", "40,50",
             "--n-samples", "1000", "-o", str(out)]  # fmt: skip
-    args = parser.parse_args(argv)
-    assert args.run(args) == 0
+    assert main(argv) == 0
     err = capsys.readouterr().err
     assert "8/8 shots" in err and "shots/s" in err
-    assert args.run(args) == 1  # exists: refuses without --resume
-    args = parser.parse_args([*argv, "--resume"])
-    assert args.run(args) == 0
+    assert main(argv) == 1  # exists: refuses without --resume
+    assert "scan not started:" in capsys.readouterr().err
+    assert main([*argv, "--resume"]) == 0
     data = load_scan(out)
     assert len(data.waveforms) == 8
     data.file.close()
-    args = parser.parse_args(["emulate", "--faults", '{"corrupt_rx": 0.5}'])
+    args = build_parser().parse_args(["emulate", "--faults", '{"corrupt_rx": 0.5}'])
     assert args.faults == '{"corrupt_rx": 0.5}'
 
 

@@ -91,16 +91,11 @@ def test_experiment_errors():
 
 
 def test_classify_subcommand(tmp_path, capsys):
-    import argparse
+    from pdm2learn.cli import main
 
-    from pdm2learn.classification._cli import add_classify_parser
-
-    parser = argparse.ArgumentParser(prog="pdm2")
-    add_classify_parser(parser.add_subparsers())
     png = tmp_path / "confusion.png"
-    args = parser.parse_args(["classify", "--kind", "daily", "--n-per-class", "4",
-                              "--trials", "1", "--output", str(png)])  # fmt: skip
-    assert args.run(args) == 0
+    assert main(["classify", "--kind", "daily", "--n-per-class", "4", "--trials",
+                 "1", "--output", str(png)]) == 0  # fmt: skip
     out = capsys.readouterr().out
     assert "accuracy" in out and "black_rubber" in out
     assert png.stat().st_size > 0

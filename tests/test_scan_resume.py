@@ -1,24 +1,19 @@
 """Resume only with the same acquisition, and never onto a damaged file."""
 
-import argparse
-
 import h5py
 import numpy as np
 import pytest
 
+from pdm2learn.cli import main
 from pdm2learn.datasets import ScanFileDamaged, load_scan
 from pdm2learn.hardware import Scanner, ScanPlan
-from pdm2learn.hardware._cli import add_scan_parser
 
 ARGV = ["scan", "--emulate", "--angles", "0:360:180", "--z", "40", "--n-samples",
         "1000"]  # fmt: skip
 
 
 def _run(argv, capsys):
-    parser = argparse.ArgumentParser(prog="pdm2")
-    add_scan_parser(parser.add_subparsers())
-    args = parser.parse_args(argv)
-    code = args.run(args)
+    code = main(argv)
     return code, capsys.readouterr().err
 
 

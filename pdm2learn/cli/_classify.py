@@ -1,43 +1,15 @@
-"""The ``pdm2 classify`` subcommand: the paper's material experiment (§V-C)."""
+"""``pdm2 classify``: the paper's material experiment (§V-C)."""
 
 from pathlib import Path
 
-import numpy as np
+from pdm2learn.cli._names import MATERIAL_SET_NAMES
 
-__all__ = ["add_classify_parser"]
-
-
-def add_classify_parser(subparsers):
-    """Add ``classify`` to the ``pdm2`` subcommands.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        From ``parser.add_subparsers()``.
-
-    Returns
-    -------
-    parser : argparse.ArgumentParser
-    """
-    from pdm2learn.datasets import MATERIAL_SETS
-
-    parser = subparsers.add_parser(
-        "classify",
-        help="classify simulated materials with the BOSS ensemble (paper §V-C)",
-    )
-    parser.add_argument("--kind", choices=sorted(MATERIAL_SETS), default="daily")
-    parser.add_argument("--n-per-class", type=int, default=40)
-    parser.add_argument("--trials", type=int, default=50, help="random 3:1 splits")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--n-jobs", type=int, default=None)
-    parser.add_argument(
-        "--output", default=None, help="PNG of the averaged confusion matrix"
-    )
-    parser.set_defaults(run=_classify)
-    return parser
+__all__ = ["add_parsers"]
 
 
 def _classify(args):
+    import numpy as np
+
     from pdm2learn.datasets import make_materials
     from pdm2learn.experiments import material_experiment, plot_material_confusion
 
@@ -63,3 +35,21 @@ def _classify(args):
         display.figure_.savefig(path, dpi=120, bbox_inches="tight")
         print(f"wrote {path}")
     return 0 if np.isfinite(result.accuracy) else 1
+
+
+def add_parsers(commands, parents):
+    """Add ``classify`` to the ``pdm2`` subcommands (see ``_scan.add_parsers``)."""
+    parser = commands.add_parser(
+        "classify",
+        parents=parents,
+        help="classify simulated materials with the BOSS ensemble (paper §V-C)",
+    )
+    parser.add_argument("--kind", choices=MATERIAL_SET_NAMES, default="daily")
+    parser.add_argument("--n-per-class", type=int, default=40)
+    parser.add_argument("--trials", type=int, default=50, help="random 3:1 splits")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--n-jobs", type=int, default=None)
+    parser.add_argument(
+        "--output", default=None, help="PNG of the averaged confusion matrix"
+    )
+    parser.set_defaults(run=_classify)

@@ -1,22 +1,9 @@
-"""The ``pdm2`` command line."""
+"""``pdm2 demo``: the paper's ranging experiment (§V-B) on the virtual sensor."""
 
-import argparse
-import sys
 import warnings
 from pathlib import Path
 
-import numpy as np
-
-from pdm2learn.calibration._cli import add_calibrate_parser, add_reconstruct_parser
-from pdm2learn.classification._cli import add_classify_parser
-from pdm2learn.datasets._cli import add_simulate_parser
-from pdm2learn.experiments._cli import (
-    add_beam_profile_parser,
-    add_surface_angle_parser,
-)
-from pdm2learn.hardware._cli import add_emulate_parser, add_scan_parser
-
-__all__ = ["main"]
+__all__ = ["add_parsers"]
 
 _DEPTH_OF_FOCUS = (8.0, 12.5)  # mm, paper §V-B
 _PAPER = {"oa": 0.16, "us": 0.20}  # mm, max rectified deviation over 6–18 mm
@@ -26,6 +13,8 @@ def _demo(args):
     import matplotlib
 
     matplotlib.use("Agg")
+    import numpy as np
+
     from pdm2learn.datasets import make_ranging
     from pdm2learn.experiments import plot_ranging, ranging_experiment
 
@@ -75,60 +64,14 @@ def _demo(args):
     return 0
 
 
-def _plugins(args):
-    from pdm2learn.plugins import STAGES, describe, load_all
-
-    if args.check:
-        # Importing each plugin reports a broken one as a warning naming its package.
-        warnings.simplefilter("always", RuntimeWarning)
-        for stage in STAGES:
-            load_all(stage)
-    for stage in STAGES:
-        print(f"{stage}:")
-        rows = describe(stage)
-        for name, target, dist in rows:
-            print(f"  {name:24s} {target:48s} ({dist})")
-        if not rows:
-            print("  (none installed)")
-    return 0
-
-
-def build_parser():
-    """The argument parser of ``pdm2`` (exposed for documentation and tests)."""
-    parser = argparse.ArgumentParser(
-        prog="pdm2", description="PDM² fingertip sensing: ranging, materials, scanning."
-    )
-    commands = parser.add_subparsers(dest="command", required=True)
+def add_parsers(commands, parents):
+    """Add ``demo`` to the ``pdm2`` subcommands (see ``_scan.add_parsers``)."""
     demo = commands.add_parser(
-        "demo", help="run the paper's ranging experiment on the virtual sensor"
+        "demo",
+        parents=parents,
+        help="run the paper's ranging experiment on the virtual sensor",
     )
     demo.add_argument("--output-dir", default="demo-output", help="where figures go")
     demo.add_argument("--fs", type=float, default=10e6, help="sampling rate in Hz")
     demo.add_argument("--seed", type=int, default=0, help="seed of the training draw")
     demo.set_defaults(run=_demo)
-    plugins = commands.add_parser(
-        "plugins", help="list the installed methods per stage"
-    )
-    plugins.add_argument(
-        "--check", action="store_true", help="import every plugin, reporting failures"
-    )
-    plugins.set_defaults(run=_plugins)
-    add_calibrate_parser(commands)
-    add_reconstruct_parser(commands)
-    add_scan_parser(commands)
-    add_emulate_parser(commands)
-    add_classify_parser(commands)
-    add_simulate_parser(commands)
-    add_beam_profile_parser(commands)
-    add_surface_angle_parser(commands)
-    return parser
-
-
-def main(argv=None):
-    """Entry point of the ``pdm2`` console script."""
-    args = build_parser().parse_args(argv)
-    return args.run(args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

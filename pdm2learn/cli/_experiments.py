@@ -2,51 +2,18 @@
 and angled-block ranging on the virtual sensor, written as CSV tables and PNGs.
 """
 
-import argparse
 from pathlib import Path
 
-import numpy as np
+from pdm2learn.cli._args import angle, count, positive
 
-__all__ = ["add_beam_profile_parser", "add_surface_angle_parser"]
+__all__ = ["add_parsers"]
 
 _DISTANCES = (6.0, 18.0)  # mm, the paper's span for both experiments
 
 
-def _number(text, kind):
-    try:
-        return kind(text)
-    except ValueError:
-        name = "an integer" if kind is int else "a number"
-        raise argparse.ArgumentTypeError(f"must be {name}, got {text!r}") from None
-
-
-def _positive(unit):
-    def parse(text):
-        value = _number(text, float)
-        if not (np.isfinite(value) and value > 0):
-            raise argparse.ArgumentTypeError(f"must be > 0 {unit}, got {text!r}")
-        return value
-
-    return parse
-
-
-def _count(text):
-    value = _number(text, int)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
-    return value
-
-
-def _angle(text):
-    value = _number(text, float)
-    if not abs(value) < 90:
-        raise argparse.ArgumentTypeError(
-            f"must be an angle in degrees within ±90, got {text!r}"
-        )
-    return value
-
-
 def _distances(step):
+    import numpy as np
+
     return np.arange(_DISTANCES[0], _DISTANCES[1] + 1e-9, step)
 
 
@@ -58,7 +25,7 @@ def _add_common(parser, output_dir):
     )
     parser.add_argument(
         "--distance-step",
-        type=_positive("mm"),
+        type=positive("mm"),
         metavar="MM",
         default=1.0,
         help="step of the distances from 6 to 18 mm (the paper: "
@@ -66,13 +33,13 @@ def _add_common(parser, output_dir):
     )
     parser.add_argument(
         "--n-average",
-        type=_count,
+        type=count,
         default=1,
         help="shots the digitiser averages per waveform (default: %(default)s)",
     )
     parser.add_argument(
         "--fs",
-        type=_positive("Hz"),
+        type=positive("Hz"),
         default=10e6,
         help="sampling rate in Hz (default: %(default)g)",
     )
@@ -93,64 +60,12 @@ def _save(fig, table_files, out, name):
     print(f"wrote {', '.join(written)} to {out}")
 
 
-def add_beam_profile_parser(subparsers):
-    """Add ``beam-profile``: wire scans for lateral resolution and depth of focus.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        From ``parser.add_subparsers()``.
-
-    Returns
-    -------
-    parser : argparse.ArgumentParser
-    """
-    parser = subparsers.add_parser(
-        "beam-profile",
-        help="lateral resolution and depth of focus from wire scans (paper §V-B)",
-        description="Scan the paper's wires (0.7 mm copper for US, 0.4 mm "
-        "tungsten for OA) across the beam of the virtual sensor's aperture model "
-        "at distances from 6 to 18 mm; report the FWHM of the lateral echo "
-        "profile at the focus and the depth of focus beside the paper's, and "
-        "write beam_scans.csv (per shot), beam_profiles.csv (per distance), "
-        "beam_summary.csv and beam_profile.png.",
-    )
-    parser.add_argument(
-        "--modality",
-        choices=["us", "oa", "both"],
-        default="both",
-        help="which modality's wire to scan (default: %(default)s)",
-    )
-    parser.add_argument(
-        "--offset-step",
-        type=_positive("mm"),
-        metavar="MM",
-        default=0.05,
-        help="lateral step of the wire (default: %(default)s mm)",
-    )
-    parser.add_argument(
-        "--span",
-        type=_positive("mm"),
-        metavar="MM",
-        default=1.2,
-        help="half-width of the lateral scan: the wire moves from -span to "
-        "+span across the beam (default: %(default)s mm)",
-    )
-    parser.add_argument(
-        "--n-repeats",
-        type=_count,
-        default=1,
-        help="shots per wire position (default: %(default)s)",
-    )
-    _add_common(parser, "beam-profile-output")
-    parser.set_defaults(run=_beam_profile)
-    return parser
-
-
 def _beam_profile(args):
     import matplotlib
 
     matplotlib.use("Agg")
+    import numpy as np
+
     from pdm2learn.experiments import beam_profile_experiment, plot_beam_profile
 
     modalities = ["us", "oa"] if args.modality == "both" else [args.modality]
@@ -186,58 +101,55 @@ def _beam_profile(args):
     return 0
 
 
-def add_surface_angle_parser(subparsers):
-    """Add ``surface-angle``: ranging an aluminium block tilted about X and Y.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        From ``parser.add_subparsers()``.
-
-    Returns
-    -------
-    parser : argparse.ArgumentParser
-    """
-    parser = subparsers.add_parser(
-        "surface-angle",
-        help="ranging deviation against the surface angle (paper §V-B)",
-        description="Fit the ranging pipeline on an untilted aluminium block, "
-        "then range the block tilted about X and about Y at each angle from 6 "
-        "to 18 mm; report the largest |deviation| and the lost echoes per "
-        "modality, axis and angle beside the paper's 0.2 mm, and write "
-        "surface_angle_shots.csv, surface_angle_summary.csv and "
-        "surface_angle.png.",
+def _add_beam_profile(commands, parents):
+    parser = commands.add_parser(
+        "beam-profile",
+        parents=parents,
+        help="lateral resolution and depth of focus from wire scans (paper §V-B)",
+        description="Scan the paper's wires (0.7 mm copper for US, 0.4 mm "
+        "tungsten for OA) across the beam of the virtual sensor's aperture model "
+        "at distances from 6 to 18 mm; report the FWHM of the lateral echo "
+        "profile at the focus and the depth of focus beside the paper's, and "
+        "write beam_scans.csv (per shot), beam_profiles.csv (per distance), "
+        "beam_summary.csv and beam_profile.png.",
     )
     parser.add_argument(
-        "--angles",
-        type=_angle,
-        metavar="DEG",
-        nargs="+",
-        default=[-9.0, -6.0, -3.0, 0.0, 3.0, 6.0, 9.0],
-        help="surface angles in degrees (default: the paper's 0, ±3, ±6, ±9)",
+        "--modality",
+        choices=["us", "oa", "both"],
+        default="both",
+        help="which modality's wire to scan (default: %(default)s)",
     )
     parser.add_argument(
-        "--axes",
-        choices=["x", "y"],
-        nargs="+",
-        default=["x", "y"],
-        help="tilt axes (default: x y)",
+        "--offset-step",
+        type=positive("mm"),
+        metavar="MM",
+        default=0.05,
+        help="lateral step of the wire (default: %(default)s mm)",
+    )
+    parser.add_argument(
+        "--span",
+        type=positive("mm"),
+        metavar="MM",
+        default=1.2,
+        help="half-width of the lateral scan: the wire moves from -span to "
+        "+span across the beam (default: %(default)s mm)",
     )
     parser.add_argument(
         "--n-repeats",
-        type=_count,
-        default=3,
-        help="shots per distance (default: %(default)s, the paper's)",
+        type=count,
+        default=1,
+        help="shots per wire position (default: %(default)s)",
     )
-    _add_common(parser, "surface-angle-output")
-    parser.set_defaults(run=_surface_angle)
-    return parser
+    _add_common(parser, "beam-profile-output")
+    parser.set_defaults(run=_beam_profile)
 
 
 def _surface_angle(args):
     import matplotlib
 
     matplotlib.use("Agg")
+    import numpy as np
+
     from pdm2learn.experiments import (
         PAPER_MAX_TILT_DEVIATION,
         plot_surface_angle,
@@ -272,3 +184,46 @@ def _surface_angle(args):
     tables = {"surface_angle_shots": result.shots, "surface_angle_summary": summary}
     _save(plot_surface_angle(result), tables, Path(args.output_dir), "surface_angle")
     return 0
+
+
+def _add_surface_angle(commands, parents):
+    parser = commands.add_parser(
+        "surface-angle",
+        parents=parents,
+        help="ranging deviation against the surface angle (paper §V-B)",
+        description="Fit the ranging pipeline on an untilted aluminium block, "
+        "then range the block tilted about X and about Y at each angle from 6 "
+        "to 18 mm; report the largest |deviation| and the lost echoes per "
+        "modality, axis and angle beside the paper's 0.2 mm, and write "
+        "surface_angle_shots.csv, surface_angle_summary.csv and "
+        "surface_angle.png.",
+    )
+    parser.add_argument(
+        "--angles",
+        type=angle,
+        metavar="DEG",
+        nargs="+",
+        default=[-9.0, -6.0, -3.0, 0.0, 3.0, 6.0, 9.0],
+        help="surface angles in degrees (default: the paper's 0, ±3, ±6, ±9)",
+    )
+    parser.add_argument(
+        "--axes",
+        choices=["x", "y"],
+        nargs="+",
+        default=["x", "y"],
+        help="tilt axes (default: x y)",
+    )
+    parser.add_argument(
+        "--n-repeats",
+        type=count,
+        default=3,
+        help="shots per distance (default: %(default)s, the paper's)",
+    )
+    _add_common(parser, "surface-angle-output")
+    parser.set_defaults(run=_surface_angle)
+
+
+def add_parsers(commands, parents):
+    """Add ``beam-profile`` and ``surface-angle`` (see ``_scan.add_parsers``)."""
+    _add_beam_profile(commands, parents)
+    _add_surface_angle(commands, parents)

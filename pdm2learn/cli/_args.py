@@ -1,0 +1,103 @@
+"""Argument types shared by the subcommands, and the usage error they raise.
+
+A type refuses a bad value while the command line is parsed, so argparse prints
+``pdm2 COMMAND: error: argument --NAME: ...`` and exits with status 2 before
+anything runs.
+"""
+
+import argparse
+import math
+
+__all__ = [
+    "UsageError",
+    "angle",
+    "count",
+    "feedrate",
+    "number",
+    "number_list",
+    "positive",
+]
+
+
+class UsageError(Exception):
+    """Arguments that parse one by one but do not fit together (exit status 2)."""
+
+
+def number(text, kind):
+    """``text`` as ``kind`` (int or float), or an argparse error naming it."""
+    try:
+        return kind(text)
+    except ValueError:
+        name = "an integer" if kind is int else "a number"
+        raise argparse.ArgumentTypeError(f"must be {name}, got {text!r}") from None
+
+
+def positive(unit):
+    """A type for finite numbers > 0 in ``unit``."""
+
+    def parse(text):
+        value = number(text, float)
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"must be > 0 {unit}, got {text!r}")
+        return value
+
+    return parse
+
+
+def count(text):
+    """An integer >= 1."""
+    value = number(text, int)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return value
+
+
+def angle(text):
+    """An angle in degrees strictly within ±90."""
+    value = number(text, float)
+    if not abs(value) < 90:
+        raise argparse.ArgumentTypeError(
+            f"must be an angle in degrees within ±90, got {text!r}"
+        )
+    return value
+
+
+def number_list(text):
+    """``"0:360:30"`` (start:stop:step, stop excluded) or ``"1,2,3"``, as an array.
+
+    Returns
+    -------
+    values : ndarray of float, at least one finite value
+    """
+    import numpy as np
+
+    usage = f"must be start:stop:step or numbers separated by commas, got {text!r}"
+    try:
+        if ":" in text:
+            start, stop, step = (float(v) for v in text.split(":"))
+            if not (math.isfinite(start) and math.isfinite(stop)):
+                raise argparse.ArgumentTypeError(usage)
+            if not (math.isfinite(step) and step != 0):
+                raise argparse.ArgumentTypeError(
+                    f"the step must be a finite number other than 0, got {text!r}"
+                )
+            values = np.arange(start, stop - 1e-9 * step, step)
+        else:
+            values = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise argparse.ArgumentTypeError(usage) from None
+    if values.size == 0:
+        raise argparse.ArgumentTypeError(f"gives no values, got {text!r}")
+    if not np.isfinite(values).all():
+        raise argparse.ArgumentTypeError(f"must be finite numbers, got {text!r}")
+    return values
+
+
+def feedrate(text):
+    """A feedrate in mm/s the rig can run (refused before any port is opened)."""
+    from pdm2learn.hardware._gcode import check_feedrate
+
+    try:
+        return check_feedrate(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
