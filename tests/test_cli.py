@@ -1,9 +1,21 @@
-"""The ``pdm2`` command line: the demo, the plugin listing and simulate."""
+"""The ``pdm2`` command line: every subcommand, lazy imports and error reports.
+
+The scan, emulate, classify, beam-profile and surface-angle commands are also
+run beside their stages (tests/test_hardware_scanner.py, test_scan_resume.py,
+test_materials.py, test_experiments_beam.py, test_experiments_tilt.py).
+"""
+
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
+import pdm2learn
 from pdm2learn.cli import main
+
+HEAVY = ("numpy", "scipy", "sklearn", "sktime", "pandas", "h5py", "matplotlib",
+         "serial")  # fmt: skip
 
 
 def test_demo_prints_the_summary_and_writes_figures(tmp_path, capsys):
@@ -62,3 +74,236 @@ def test_simulate_writes_files_the_loaders_read(tmp_path, capsys):
     capsys.readouterr()
     assert main(["simulate", "materials", "-o", str(tmp_path / "m.h5")]) == 2
     assert "writes a .ts file; got 'm.h5'" in capsys.readouterr().err
+
+
+def _run_pdm2(*argv, env=None):
+    """``pdm2 ARGV`` in a fresh interpreter, as a user runs it."""
+    return subprocess.run(
+        [sys.executable, "-m", "pdm2learn.cli", *argv],
+        capture_output=True, text=True, timeout=60, env=env,
+    )  # fmt: skip
+
+
+def test_help_imports_no_stage_and_no_heavy_library():
+    commands = ["demo", "plugins", "calibrate", "reconstruct", "scan", "emulate",
+                "classify", "simulate", "beam-profile", "surface-angle"]  # fmt: skip
+    code = f"""
+import sys
+from pdm2learn.cli import main
+for argv in [[]] + [[name] for name in {commands!r}]:
+    try:
+        main([*argv, "--help"])
+    except SystemExit as exc:
+        assert exc.code == 0, (argv, exc.code)
+print(" ".join(sorted(sys.modules)))
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True,
+                          text=True, timeout=60, check=True)  # fmt: skip
+    loaded = done.stdout.splitlines()[-1].split()
+    assert "usage: pdm2 surface-angle" in done.stdout
+    heavy = [m for m in loaded if m.split(".")[0] in HEAVY]
+    stages = [m for m in loaded if m.startswith("pdm2learn.")
+              and not m.startswith("pdm2learn.cli")]  # fmt: skip
+    assert heavy == [] and stages == []
+
+
+def test_version_is_the_package_version(capsys):
+    with pytest.raises(SystemExit) as excinfo:
+        main(["--version"])
+    assert excinfo.value.code == 0
+    assert capsys.readouterr().out == f"pdm2 {pdm2learn.__version__}\n"
+
+
+def test_choice_names_are_the_library_names():
+    from pdm2learn.cli._names import MATERIAL_SET_NAMES, OBJECT_NAMES
+    from pdm2learn.datasets import MATERIAL_SETS
+    from pdm2learn.datasets._objects import OBJECTS
+
+    assert OBJECT_NAMES == tuple(OBJECTS)
+    assert MATERIAL_SET_NAMES == tuple(sorted(MATERIAL_SETS))
+
+
+def _bracketed(line):
+    """The numbers of ``[ a ± s;  b ± s; ... ]``, without their σ."""
+    inside = line.split("[")[1].split("]")[0]
+    return [float(v.split("±")[0]) for v in inside.split(";")]
+
+
+def test_calibrate_reports_estimates_beside_the_truth(capsys):
+    assert main(["calibrate", "--fs", "5e6", "--seed", "1"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "Calibration of the virtual rig (estimate ± 1σ / hidden truth)"
+    rows = {line.split()[0]: i for i, line in enumerate(lines) if "[" in line}
+    for name, tolerance in [("v", 0.01), ("n", 0.01), ("X_R", 0.2)]:  # -, -, mm
+        estimate = _bracketed(lines[rows[name]])
+        truth = _bracketed(lines[rows[name] + 1])
+        assert lines[rows[name] + 1].startswith("  truth")
+        np.testing.assert_allclose(estimate, truth, atol=tolerance)
+
+
+@pytest.mark.slow
+def test_reconstruct_exports_the_points(tmp_path, capsys):
+    path = tmp_path / "apple.csv"
+    argv = ["reconstruct", "--object", "apple", "--fs", "5e6", "--output", str(path)]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    us = next(line for line in out.splitlines() if line.startswith("  US:"))
+    n_points, error = int(us.split()[1]), float(us.split()[4])
+    assert n_points == 120 and error < 0.1  # mm, the apple's contour
+    assert f"points: {path}" in out
+    assert len(path.read_text().splitlines()) > n_points
+
+
+def test_scan_emulated_calibration_plan(tmp_path, capsys):
+    from pdm2learn.datasets import load_scan
+
+    out = tmp_path / "cal.h5"
+    assert main(["scan", "--emulate", "--plan", "calibration", "--xs", "190,210",
+                 "--z", "40", "--angles", "0,90", "--n-samples", "500", "-o",
+                 str(out)]) == 0  # fmt: skip
+    printed = capsys.readouterr()
+    # Two tip positions and one edge height, each at both table angles.
+    assert "ScanPlan('calibration', 4 points): 4 shots" in printed.err
+    assert printed.out.startswith(f"4/4 shots in {out}; 0 frame(s) lost")
+    data = load_scan(out)
+    assert len(data.waveforms) == 4
+    data.file.close()
+
+
+def test_scan_interruption_says_what_the_file_holds(tmp_path, capsys, monkeypatch):
+    from pdm2learn.hardware import RigDisconnected, Scanner
+
+    out = tmp_path / "scan.h5"
+    argv = ["scan", "--emulate", "--angles", "0", "--n-samples", "500", "-o", str(out)]
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Scanner, "acquire", interrupted)
+    assert main(argv) == 130
+    assert f"interrupted; no shot was recorded; {out} was not created." in (
+        capsys.readouterr().err
+    )
+
+    def unplugged(*args, **kwargs):
+        out.touch()
+        raise RigDisconnected("the sensor port went away")
+
+    monkeypatch.setattr(Scanner, "acquire", unplugged)
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert "scan stopped: the sensor port went away" in err
+    assert f"{out} holds every shot completed; continue with the same" in err
+
+
+def test_a_missing_file_is_one_line_without_a_traceback(tmp_path, capsys):
+    missing = tmp_path / "plan.json"
+    argv = ["scan", "--emulate", "--plan-file", str(missing), "-o",
+            str(tmp_path / "s.h5")]  # fmt: skip
+    assert main(argv) == 1
+    assert capsys.readouterr().err == (
+        f"pdm2 scan: error: No such file or directory: {missing}\n"
+    )
+
+
+def test_a_user_sees_the_error_line_and_the_exit_status():
+    done = _run_pdm2("simulate", "materials", "-o", "daily.h5")
+    assert done.returncode == 2 and done.stdout == ""
+    lines = done.stderr.splitlines()
+    assert lines[0].startswith("usage: pdm2 simulate [-h] [--debug]")
+    assert "Traceback" not in done.stderr
+    assert lines[-1] == (
+        "pdm2 simulate: error: the materials dataset writes a .ts file; got "
+        "'daily.h5': name the output e.g. daily.ts."
+    )
+
+
+@pytest.mark.parametrize(
+    ("argv", "code", "message"),
+    [
+        (["scan", "--angles", "0:360:0", "-o", "s.h5"], 2,
+         "pdm2 scan: error: argument --angles: the step must be a finite number "
+         "other than 0, got '0:360:0'"),
+        (["scan", "--z", "40,high", "-o", "s.h5"], 2,
+         "pdm2 scan: error: argument --z: must be start:stop:step or numbers "
+         "separated by commas, got '40,high'"),
+        (["scan", "--xs", "10:0:5", "-o", "s.h5"], 2,
+         "pdm2 scan: error: argument --xs: gives no values, got '10:0:5'"),
+        (["scan", "-o", "s.h5"], 2,
+         "pdm2 scan: error: give --emulate, or both --motion PORT and --sensor PORT"),
+        (["simulate", "materials", "-o", "m.h5"], 2,
+         "pdm2 simulate: error: the materials dataset writes a .ts file; got 'm.h5'"),
+        (["emulate", "--faults", '{"corrupt": 0.1}'], 1,
+         "pdm2 emulate: error: Faults.__init__() got an unexpected keyword "
+         "argument 'corrupt'"),
+        (["emulate", "--faults", "corrupt"], 2,
+         "pdm2 emulate: error: argument --faults: must be a JSON object, got "
+         "'corrupt'"),
+        (["scan", "--emulate", "--turntable", "[1]", "-o", "s.h5"], 2,
+         "pdm2 scan: error: argument --turntable: must be a JSON object, got "
+         "'[1]'"),
+    ],
+)  # fmt: skip
+def test_bad_arguments_are_one_line_without_a_traceback(argv, code, message, capsys):
+    try:
+        status = main(argv)
+    except SystemExit as exc:  # refused by argparse while parsing
+        status = exc.code
+    assert status == code
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    lines = err.splitlines()
+    assert lines[-1].startswith(message)
+    if code == 2:
+        assert lines[0].startswith(f"usage: pdm2 {argv[0]} ")
+
+
+def test_library_errors_are_reported_by_kind(monkeypatch, capsys):
+    import pdm2learn.plugins
+    from pdm2learn.datasets import ScanFileDamaged, ScanFileInUse
+    from pdm2learn.hardware import RigError
+
+    def raising(exc):
+        def describe(stage):
+            raise exc
+
+        return describe
+
+    for exc, code, message in [
+        (ScanFileDamaged("rows 1 fail their checksum"), 1,
+         "pdm2 plugins: error: rows 1 fail their checksum\n"),
+        (ScanFileInUse("s.h5 is open in another program"), 1,
+         "pdm2 plugins: error: s.h5 is open in another program\n"),
+        (RigError("no reply\nfrom the board"), 1,
+         "pdm2 plugins: error: no reply from the board\n"),
+        (KeyboardInterrupt(), 130, "\npdm2 plugins: interrupted\n"),
+    ]:  # fmt: skip
+        monkeypatch.setattr(pdm2learn.plugins, "describe", raising(exc))
+        assert main(["plugins"]) == code
+        assert capsys.readouterr().err == message
+
+
+def test_an_unexpected_error_asks_for_a_report(monkeypatch, capsys):
+    import pdm2learn.plugins
+
+    def broken(stage):
+        return {}["missing"]
+
+    monkeypatch.setattr(pdm2learn.plugins, "describe", broken)
+    assert main(["plugins"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("pdm2 plugins: internal error: KeyError: 'missing'\n")
+    assert "please report it with the traceback that `pdm2 --debug plugins" in err
+
+
+def test_debug_raises_for_developers(tmp_path, monkeypatch):
+    argv = ["scan", "--emulate", "--plan-file", str(tmp_path / "none.json"), "-o",
+            str(tmp_path / "s.h5")]  # fmt: skip
+    with pytest.raises(FileNotFoundError):
+        main(["--debug", *argv])
+    with pytest.raises(FileNotFoundError):
+        main([*argv, "--debug"])
+    assert main(argv) == 1
+    monkeypatch.setenv("PDM2_DEBUG", "1")
+    with pytest.raises(FileNotFoundError):
+        main(argv)

@@ -191,7 +191,7 @@ def test_cli_scan_emulated_and_resume(tmp_path, capsys):
     assert len(data.waveforms) == 8
     data.file.close()
     args = build_parser().parse_args(["emulate", "--faults", '{"corrupt_rx": 0.5}'])
-    assert args.faults == '{"corrupt_rx": 0.5}'
+    assert args.faults == {"corrupt_rx": 0.5}
 
 
 def test_pdm2_emulate_serves_until_interrupted():

@@ -6,6 +6,7 @@ anything runs.
 """
 
 import argparse
+import json
 import math
 
 __all__ = [
@@ -13,6 +14,7 @@ __all__ = [
     "angle",
     "count",
     "feedrate",
+    "json_object",
     "number",
     "number_list",
     "positive",
@@ -101,3 +103,14 @@ def feedrate(text):
         return check_feedrate(text)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def json_object(text):
+    """A JSON object (``{"key": value, ...}``) as a dict."""
+    try:
+        value = json.loads(text)
+    except ValueError:
+        value = None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"must be a JSON object, got {text!r}")
+    return value

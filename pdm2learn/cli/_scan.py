@@ -1,12 +1,11 @@
 """``pdm2 scan`` (a scan plan on the rig or its emulator) and ``pdm2 emulate``."""
 
-import json
 import signal
 import sys
 import threading
 from pathlib import Path
 
-from pdm2learn.cli._args import UsageError, feedrate, number_list
+from pdm2learn.cli._args import UsageError, feedrate, json_object, number_list
 from pdm2learn.cli._progress import Progress
 
 __all__ = ["add_parsers"]
@@ -62,7 +61,7 @@ def _scan(args):
     try:
         motion = GcodeMotion(motion_port, baudrate=args.baudrate)
         sensor = SensorLink(sensor_port)
-        table = Turntable.from_config(json.loads(args.turntable), motion=motion)
+        table = Turntable.from_config(args.turntable, motion=motion)
         scanner = Scanner(
             motion, sensor, table, fs=args.fs, n_samples=args.n_samples,
             n_average=args.n_average, shots_per_point=args.shots_per_point,
@@ -97,7 +96,7 @@ def _scan(args):
 def _emulate(args):
     from pdm2learn.hardware import Faults, RigEmulator
 
-    faults = Faults(**json.loads(args.faults))
+    faults = Faults(**args.faults)
     rig = RigEmulator(args.flavour, faults=faults, time_scale=args.time_scale,
                       resend_ok=args.resend_ok, seed=args.seed)  # fmt: skip
     stop = threading.Event()
@@ -130,7 +129,7 @@ def _add_scan(commands, parents):
     src.add_argument("--motion", metavar="PORT", help="printer board serial port")
     src.add_argument("--sensor", metavar="PORT", help="sensor controller serial port")
     src.add_argument("--baudrate", type=int, default=250000)
-    src.add_argument("--turntable", default='{"wiring": "extruder"}',
+    src.add_argument("--turntable", type=json_object, default='{"wiring": "extruder"}',
                      help="turntable wiring, JSON (docs/hardware.md)")  # fmt: skip
     plan = p.add_argument_group("plan")
     plan.add_argument("--plan", choices=("rotary", "raster", "calibration"),
@@ -166,7 +165,7 @@ def _add_emulate(commands, parents):
     p.add_argument("--flavour", choices=("stock", "marlin2"), default="stock")
     p.add_argument("--resend-ok", choices=("always", "never"), default=None)
     p.add_argument("--time-scale", type=float, default=1.0)
-    p.add_argument("--faults", default="{}",
+    p.add_argument("--faults", type=json_object, default="{}",
                    help='faults as JSON, e.g. \'{"corrupt_rx": 0.01}\'')  # fmt: skip
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("-v", "--verbose", action="store_true", help="log frames too")
