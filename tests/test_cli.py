@@ -107,6 +107,26 @@ print(" ".join(sorted(sys.modules)))
     assert heavy == [] and stages == []
 
 
+def test_no_stage_imports_the_command_line():
+    import ast
+    from pathlib import Path
+
+    package = Path(pdm2learn.__file__).parent
+    importers = []
+    for path in package.rglob("*.py"):
+        if path.parent.name == "cli":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [getattr(node, "module", None) or ""]
+            names += [alias.name for alias in getattr(node, "names", [])]
+            if isinstance(node, ast.Import | ast.ImportFrom) and any(
+                name.startswith("pdm2learn.cli") for name in names
+            ):
+                importers.append(path.relative_to(package).as_posix())
+    assert importers == []
+    assert list(package.rglob("_cli.py")) == []
+
+
 def test_version_is_the_package_version(capsys):
     with pytest.raises(SystemExit) as excinfo:
         main(["--version"])
