@@ -174,20 +174,38 @@ def test_reconstruct_exports_the_points(tmp_path, capsys):
     assert len(path.read_text().splitlines()) > n_points
 
 
-def test_scan_emulated_calibration_plan(tmp_path, capsys):
+def test_scan_emulated_plan_file(tmp_path, capsys):
     from pdm2learn.datasets import load_scan
+    from pdm2learn.hardware import ScanPlan
 
+    plan = ScanPlan.calibration(tip_depths=(7.0,), tip_span=0.1, tip_step=0.1,
+                                edge_rows=1, row_span=0.1, row_step=0.1,
+                                angles=[0.0])  # fmt: skip
+    plan_file = tmp_path / "plan.json"
+    plan_file.write_text(plan.to_json())
     out = tmp_path / "cal.h5"
-    assert main(["scan", "--emulate", "--plan", "calibration", "--xs", "190,210",
-                 "--z", "40", "--angles", "0,90", "--n-samples", "500", "-o",
-                 str(out)]) == 0  # fmt: skip
+    assert main(["scan", "--emulate", "--plan-file", str(plan_file), "--n-samples",
+                 "500", "-o", str(out)]) == 0  # fmt: skip
     printed = capsys.readouterr()
-    # Two tip positions and one edge height, each at both table angles.
-    assert "ScanPlan('calibration', 4 points): 4 shots" in printed.err
-    assert printed.out.startswith(f"4/4 shots in {out}; 0 frame(s) lost")
+    assert "ScanPlan('calibration', 6 points): 6 shots" in printed.err
+    assert printed.out.startswith(f"6/6 shots in {out}; 0 frame(s) lost")
     data = load_scan(out)
-    assert len(data.waveforms) == 4
+    assert len(data.waveforms) == 6
+    assert list(data.shots.kind) == ["tip"] * 4 + ["edge"] * 2
     data.file.close()
+
+
+def test_scan_calibration_plan_is_the_protocol(monkeypatch, capsys):
+    from pdm2learn.hardware import Scanner, ScanPlan
+
+    def refused(self, plan, path, **kwargs):
+        raise FileExistsError(f"{plan!r}")  # stop before the rig moves
+
+    monkeypatch.setattr(Scanner, "acquire", refused)
+    argv = ["scan", "--emulate", "--plan", "calibration", "--angles", "0", "-o", "c.h5"]
+    assert main(argv) == 1
+    protocol = ScanPlan.calibration(angles=[0.0])
+    assert f"scan not started: {protocol!r}" in capsys.readouterr().err
 
 
 def test_scan_interruption_says_what_the_file_holds(tmp_path, capsys, monkeypatch):

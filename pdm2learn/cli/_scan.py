@@ -23,10 +23,7 @@ def _plan(args):
         return ScanPlan.rotary(np.radians(args.angles), args.z, x=args.x, y=args.y)
     if args.plan == "raster":
         return ScanPlan.raster(args.xs, args.z, y=args.y)
-    xs, zs = args.xs, args.z
-    tip = np.column_stack([xs, np.full(xs.size, args.y), np.full(xs.size, args.z0)])
-    edge = np.column_stack([np.full(zs.size, args.x), np.full(zs.size, args.y), zs])
-    return ScanPlan.calibration(tip, edge, np.radians(args.angles))
+    return ScanPlan.calibration(angles=np.radians(args.angles))
 
 
 def _kept(output):
@@ -133,17 +130,18 @@ def _add_scan(commands, parents):
                      help="turntable wiring, JSON (docs/hardware.md)")  # fmt: skip
     plan = p.add_argument_group("plan")
     plan.add_argument("--plan", choices=("rotary", "raster", "calibration"),
-                      default="rotary")  # fmt: skip
+                      default="rotary", help="calibration: the calibration-rig "
+                      "protocol on the default layout, its edge frames at each "
+                      "of --angles (docs/hardware.md)")  # fmt: skip
     plan.add_argument("--plan-file", help="a ScanPlan JSON file (overrides --plan)")
     plan.add_argument("--angles", type=number_list, default="0:360:30",
                       help="degrees, a:b:step or list")  # fmt: skip
     plan.add_argument("--z", type=number_list, default="40",
                       help="heights in mm, a:b:step or list")  # fmt: skip
     plan.add_argument("--xs", type=number_list, default="180:220:10",
-                      help="x in mm (raster, tips)")  # fmt: skip
+                      help="x in mm (raster)")  # fmt: skip
     plan.add_argument("--x", type=float, default=200.0)
     plan.add_argument("--y", type=float, default=140.0)
-    plan.add_argument("--z0", type=float, default=50.0, help="tip height in mm")
     acq = p.add_argument_group("acquisition")
     acq.add_argument("--fs", type=float, default=10e6, help="sample rate in Hz")
     acq.add_argument("--n-samples", type=int, default=3200)
