@@ -150,7 +150,7 @@ def _bracketed(line):
 
 
 def test_calibrate_reports_estimates_beside_the_truth(capsys):
-    assert main(["calibrate", "--fs", "5e6", "--seed", "1"]) == 0
+    assert main(["calibrate", "--virtual", "--fs", "5e6", "--seed", "1"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0] == "Calibration of the virtual rig (estimate ± 1σ / hidden truth)"
     rows = {line.split()[0]: i for i, line in enumerate(lines) if "[" in line}
@@ -164,11 +164,12 @@ def test_calibrate_reports_estimates_beside_the_truth(capsys):
 @pytest.mark.slow
 def test_reconstruct_exports_the_points(tmp_path, capsys):
     path = tmp_path / "apple.csv"
-    argv = ["reconstruct", "--object", "apple", "--fs", "5e6", "--output", str(path)]
+    argv = ["reconstruct", "--virtual", "--object", "apple", "--fs", "5e6",
+            "--output", str(path)]  # fmt: skip
     assert main(argv) == 0
     out = capsys.readouterr().out
     us = next(line for line in out.splitlines() if line.startswith("  US:"))
-    n_points, error = int(us.split()[1]), float(us.split()[4])
+    n_points, error = int(us.split()[1]), float(us.split()[4])  # "N points, error E"
     assert n_points == 120 and error < 0.1  # mm, the apple's contour
     assert f"points: {path}" in out
     assert len(path.read_text().splitlines()) > n_points

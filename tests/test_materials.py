@@ -94,8 +94,8 @@ def test_classify_subcommand(tmp_path, capsys):
     from pdm2learn.cli import main
 
     png = tmp_path / "confusion.png"
-    assert main(["classify", "--kind", "daily", "--n-per-class", "4", "--trials",
-                 "1", "--output", str(png)]) == 0  # fmt: skip
+    assert main(["classify", "--virtual", "--kind", "daily", "--n-per-class", "4",
+                 "--trials", "1", "--figure", str(png)]) == 0  # fmt: skip
     out = capsys.readouterr().out
     assert "accuracy" in out and "black_rubber" in out
     assert png.stat().st_size > 0

@@ -1,5 +1,7 @@
 """``pdm2 calibrate``: beam direction, turntable axis and centre from a
-simulated rig run."""
+calibration scan (or, with ``--virtual``, from a simulated rig run)."""
+
+from pdm2learn.cli._args import UsageError
 
 __all__ = ["add_parsers", "calibrated_rig"]
 
@@ -26,23 +28,79 @@ def calibrated_rig(fs, seed):
     return ranging, calibrate_rig(ranging, fs=fs, random_state=seed + 1)
 
 
-def _calibrate(args):
+def _report(calibrator, truth):
     from pdm2learn.experiments import calibration_table, format_calibration_table
+    from pdm2learn.experiments._calibration import calibration_errors
 
-    _, run = calibrated_rig(args.fs, args.seed)
-    print("Calibration of the virtual rig (estimate ± 1σ / hidden truth)")
-    table = calibration_table(run.calibrator)
-    print(format_calibration_table(table, truth=run.truth))
+    print(format_calibration_table(calibration_table(calibrator), truth=truth))
+    if calibrator.ambiguous_:
+        alt = calibrator.alternative_
+        print("warning: every edge frame pair is a half turn, so a second exact "
+              f"solution exists (n = {alt['n'].round(4).tolist()}); it is recorded "
+              "in the file; add an edge frame at another angle to remove "
+              "it.")  # fmt: skip
+    if truth is not None:
+        v, n, c = calibration_errors(calibrator.v_, calibrator.n_,
+                                     calibrator.center_, truth)  # fmt: skip
+        print(f"error against the scene's truth: v {v:.3f}°, n {n:.3f}°, "
+              f"centre {c:.3f} mm (⊥ n)")  # fmt: skip
+
+
+def _calibrate(args):
+    if args.virtual:
+        _, run = calibrated_rig(args.fs, args.seed)
+        print("Calibration of the virtual rig (estimate ± 1σ / hidden truth)")
+        _report(run.calibrator, run.truth)
+        return 0
+    if args.scan is None or args.ranging is None or args.output is None:
+        raise UsageError(
+            "give the calibration scan, --ranging MODEL and -o rig.json "
+            "(or --virtual to calibrate the simulated rig)"
+        )
+    import numpy as np
+
+    from pdm2learn.calibration import save_calibration
+    from pdm2learn.datasets import load_scan
+    from pdm2learn.workflow import calibrate, load_model
+
+    ranging = load_model(args.ranging, "ranging")
+    scan = load_scan(args.scan)
+    try:
+        result = calibrate(scan, ranging, threshold=args.threshold)
+        scene = scan.attrs.get("scene")
+    finally:
+        scan.file.close()
+    counts = result.points["kind"].value_counts()
+    print(f"{counts.get('tip', 0)} tip and {counts.get('edge', 0)} edge centre "
+          f"points from {len(result.raw)} shots of {args.scan}")  # fmt: skip
+    truth = None
+    if isinstance(scene, dict) and "truth" in scene:
+        truth = {k: np.asarray(scene["truth"][k], dtype=float)
+                 for k in ("v", "n", "center")}  # fmt: skip
+    _report(result.calibrator, truth)
+    path = save_calibration(result.calibrator, args.output, scan=str(args.scan),
+                            ranging=str(args.ranging))  # fmt: skip
+    print(f"calibration: {path}\nnext: pdm2 reconstruct OBJECT.h5 --ranging "
+          f"{args.ranging} --calibration {path} -o object.ply")  # fmt: skip
     return 0
 
 
 def add_parsers(commands, parents):
     """Add ``calibrate`` to the ``pdm2`` subcommands (see ``_scan.add_parsers``)."""
     parser = commands.add_parser(
-        "calibrate",
-        parents=parents,
-        help="calibrate beam and turntable on the virtual rig",
-    )
-    parser.add_argument("--fs", type=float, default=10e6, help="sampling rate in Hz")
-    parser.add_argument("--seed", type=int, default=0, help="random seed")
+        "calibrate", parents=parents,
+        help="calibrate beam and turntable from a calibration scan "
+        "(pdm2 scan --plan calibration)",
+    )  # fmt: skip
+    parser.add_argument("scan", nargs="?", help="the calibration scan file (.h5)")
+    parser.add_argument("--ranging", help="ranging model file (pdm2 fit)")
+    parser.add_argument("-o", "--output", help="calibration file to write (rig.json)")
+    parser.add_argument("--threshold", type=float, default=0.5,
+                        help="fraction of a group's peak OA amplitude a shot "
+                        "needs to count (default 0.5)")  # fmt: skip
+    virtual = parser.add_argument_group("virtual rig")
+    virtual.add_argument("--virtual", action="store_true",
+                         help="calibrate the simulated rig")  # fmt: skip
+    virtual.add_argument("--fs", type=float, default=10e6, help="sampling rate in Hz")
+    virtual.add_argument("--seed", type=int, default=0, help="random seed")
     parser.set_defaults(run=_calibrate)

@@ -10,6 +10,7 @@ from pdm2learn.cli import (
     _classify,
     _demo,
     _experiments,
+    _fit,
     _plugins,
     _reconstruct,
     _scan,
@@ -22,11 +23,12 @@ __all__ = ["build_parser", "main"]
 # In the order `pdm2 --help` lists them.
 _COMMANDS = (
     _demo,
-    _plugins,
+    _scan,
+    _fit,
     _calibrate,
     _reconstruct,
-    _scan,
     _classify,
+    _plugins,
     _simulate,
     _experiments,
 )

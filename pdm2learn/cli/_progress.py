@@ -16,11 +16,14 @@ class Progress:
         Where the bar is drawn; ``sys.stderr`` when None.
     width : int, default=30
         Characters of the bar.
+    label : str, default=""
+        Printed before the bar (e.g. the scan's name).
     """
 
-    def __init__(self, stream=None, width=30):
+    def __init__(self, stream=None, width=30, label=""):
         self.stream = sys.stderr if stream is None else stream
         self.width = width
+        self.label = label
         self._t0 = None
         self._first = None
 
@@ -33,9 +36,10 @@ class Progress:
         left = (total - done) / rate if rate > 0 else math.inf
         fill = round(self.width * done / total)
         eta = f"{left:5.0f} s left" if math.isfinite(left) else "  ... s left"
+        label = f"{self.label} " if self.label else ""
+        bar = "#" * fill + "." * (self.width - fill)
         self.stream.write(
-            f"\r[{'#' * fill}{'.' * (self.width - fill)}] {done}/{total} shots "
-            f"{rate:6.1f} shots/s {eta}"
+            f"\r{label}[{bar}] {done}/{total} shots {rate:6.1f} shots/s {eta}"
         )
         if done == total:
             self.stream.write("\n")

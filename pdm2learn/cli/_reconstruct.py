@@ -1,13 +1,22 @@
-"""``pdm2 reconstruct``: calibrate the virtual rig, scan an object and
-reconstruct its contour."""
+"""``pdm2 reconstruct``: object contours from an object scan (or, with
+``--virtual``, from a simulated scan of a calibrated virtual rig)."""
 
+from pathlib import Path
+
+from pdm2learn.cli._args import UsageError
 from pdm2learn.cli._calibrate import calibrated_rig
 from pdm2learn.cli._names import OBJECT_NAMES
 
 __all__ = ["add_parsers"]
 
 
-def _reconstruct(args):
+def _print_errors(errors):
+    for m, row in errors.iterrows():
+        print(f"  {m.upper()}: {int(row['n_points'])} points, error {row['mean']:.3f} "
+              f"± {row['std']:.3f} mm against the true contour")  # fmt: skip
+
+
+def _virtual(args):
     from pdm2learn.experiments import reconstruct_object
     from pdm2learn.reconstruction import Reconstructor
 
@@ -15,9 +24,7 @@ def _reconstruct(args):
     result = reconstruct_object(
         args.object, ranging, run.calibrator, fs=args.fs, random_state=args.seed + 2
     )
-    for m, row in result.errors.iterrows():
-        print(f"  {m.upper()}: {int(row['n_points'])} points, error "
-              f"{row['mean']:.3f} ± {row['std']:.3f} mm")  # fmt: skip
+    _print_errors(result.errors)
     print(f"  calibrated axis at the scan height: ± {result.axis_std:.3f} mm (1σ)")
     if args.output:
         path = Reconstructor(run.calibrator).export(result.points, args.output)
@@ -25,15 +32,58 @@ def _reconstruct(args):
     return 0
 
 
+def _reconstruct(args):
+    if args.virtual:
+        return _virtual(args)
+    if None in (args.scan, args.ranging, args.calibration, args.output):
+        raise UsageError(
+            "give the object scan, --ranging MODEL, --calibration rig.json and "
+            "-o POINTS (.ply or .csv) (or --virtual --object NAME)"
+        )
+    output = Path(args.output)
+    if output.suffix.lower() not in (".ply", ".csv"):
+        raise UsageError(f"-o must end in .ply or .csv, got {args.output!r}")
+    from pdm2learn.calibration import load_calibration
+    from pdm2learn.datasets import load_scan
+    from pdm2learn.workflow import load_model, reconstruct
+    from pdm2learn.workflow._report import plot_contour
+
+    ranging = load_model(args.ranging, "ranging")
+    calibrator = load_calibration(args.calibration)
+    scan = load_scan(args.scan)
+    try:
+        result = reconstruct(scan, ranging, calibrator)
+    finally:
+        scan.file.close()
+    counts = result.points["modality"].value_counts()
+    print(f"{len(result.shots)} object shots of {args.scan}: "
+          + ", ".join(f"{m.upper()} {counts.get(m, 0)} points" for m in ("oa", "us")))
+    _print_errors(result.errors)
+    path = result.reconstructor.export(result.points, output)
+    figure = Path(args.figure) if args.figure else output.with_suffix(".png")
+    fig = plot_contour(result, title=Path(args.scan).stem)
+    fig.savefig(figure, dpi=120)
+    print(f"points: {path}\nfigure: {figure}")
+    return 0
+
+
 def add_parsers(commands, parents):
     """Add ``reconstruct`` to the ``pdm2`` subcommands (see ``_scan.add_parsers``)."""
     parser = commands.add_parser(
-        "reconstruct",
-        parents=parents,
-        help="reconstruct an object's contour on the virtual scanner",
-    )
-    parser.add_argument("--object", default="aluminium_block", choices=OBJECT_NAMES)
-    parser.add_argument("--fs", type=float, default=10e6, help="sampling rate in Hz")
-    parser.add_argument("--seed", type=int, default=0, help="random seed")
-    parser.add_argument("--output", default=None, help="write points (.ply or .csv)")
+        "reconstruct", parents=parents,
+        help="reconstruct an object's contours from an object scan "
+        "(pdm2 scan --plan object)",
+    )  # fmt: skip
+    parser.add_argument("scan", nargs="?", help="the object scan file (.h5)")
+    parser.add_argument("--ranging", help="ranging model file (pdm2 fit)")
+    parser.add_argument("--calibration", help="calibration file (pdm2 calibrate)")
+    parser.add_argument("-o", "--output", help="points to write (.ply or .csv)")
+    parser.add_argument("--figure", help="PNG of the contours (default: beside -o)")
+    virtual = parser.add_argument_group("virtual scanner")
+    virtual.add_argument("--virtual", action="store_true",
+                         help="calibrate and scan the simulated rig")  # fmt: skip
+    virtual.add_argument("--object", default="aluminium_block",
+                         choices=OBJECT_NAMES)  # fmt: skip
+    virtual.add_argument("--fs", type=float, default=10e6, help="sampling rate in Hz")
+    virtual.add_argument("--seed", type=int, default=0, help="random seed")
     parser.set_defaults(run=_reconstruct)

@@ -323,7 +323,7 @@ class ScanWriter:
         n, m = len(self), len(f[LOST_FRAMES])
         written = self._written
         try:
-            rows = {name: np.asarray(arrays[name], dtype=f[name].dtype)
+            rows = {name: _as_field(arrays[name], f[name].dtype)
                     for name in self._fields}  # fmt: skip
             lengths = {name: len(v) for name, v in rows.items()}
             if len(set(lengths.values())) > 1:
@@ -671,7 +671,7 @@ def load_scan(path, salvage=False):
         elif name != CHECKSUM:
             values = ds[()] if name == LOST_FRAMES else ds[:n][rows]
             if values.dtype.kind == "S":
-                values = values.astype(str)
+                values = np.char.decode(values, "utf-8")
             data[name] = values
             if name != LOST_FRAMES:
                 columns.append(name)
@@ -723,6 +723,20 @@ def shot_table(columns):
     return pd.DataFrame({c: table[c] for c in order})
 
 
+def _as_field(values, dtype):
+    """Rows for a dataset of ``dtype``; text goes into byte fields as UTF-8."""
+    if dtype.kind == "S":
+        values = [v.encode() if isinstance(v, str) else v for v in values]
+    return np.asarray(values, dtype=dtype)
+
+
+def _stored(array):
+    """``array`` as HDF5 stores it: text (str or object arrays) as UTF-8 bytes."""
+    if array.dtype.kind in "UO":
+        return np.char.encode(array.astype(str), "utf-8")
+    return array
+
+
 def save_scan(path, data, **attrs):
     """Write shots to a scan file in one go.
 
@@ -758,7 +772,7 @@ def save_scan(path, data, **attrs):
         if isinstance(value, pd.DataFrame) and len(value) == n:
             # A per-shot table (e.g. ``shots``): one dataset per column.
             for column in value.columns:
-                arrays.setdefault(str(column), value[column].to_numpy())
+                arrays.setdefault(str(column), _stored(value[column].to_numpy()))
             continue
         if key in _RESERVED:
             continue
@@ -771,8 +785,7 @@ def save_scan(path, data, **attrs):
         array = np.asarray(value) if hasattr(value, "__len__") else None
         if array is None or array.ndim == 0:
             continue
-        if array.dtype.kind in "UO":
-            array = array.astype("S")
+        array = _stored(array)
         if len(array) == n:
             arrays[key] = array
         else:  # not one row per shot: kept whole, as an attribute

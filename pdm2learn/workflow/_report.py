@@ -6,52 +6,60 @@ import numpy as np
 
 from pdm2learn.reconstruction import register_contour
 
-__all__ = ["write_report"]
+__all__ = ["plot_confusion", "plot_contour", "plot_ranging_deviation", "write_report"]
 
 _STYLE = {"oa": {"marker": "s", "color": "tab:red", "mfc": "none"},
           "us": {"marker": "x", "color": "tab:blue"}}  # fmt: skip
 
 
-def _figures(folder, test, deviation, contour, classified):
+def _pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(5.5, 3.5), layout="constrained")
+    return plt
+
+
+def plot_ranging_deviation(shots, deviation):
+    """Deviation (mm) of each modality's distance from the commanded one."""
+    fig, ax = _pyplot().subplots(figsize=(5.5, 3.5), layout="constrained")
     for j, m in enumerate(("oa", "us")):
-        ax.plot(test.shots["distance"], deviation[:, j], ls="none", ms=4,
+        ax.plot(shots["distance"], deviation[:, j], ls="none", ms=4,
                 label=m.upper(), **_STYLE[m])  # fmt: skip
     ax.axhline(0, color="k", lw=0.6)
     ax.set(xlabel="commanded distance (mm)", ylabel="deviation (mm)",
            title="Ranging on held-out shots")  # fmt: skip
     ax.legend()
-    fig.savefig(folder / "ranging.png", dpi=120)
-    plt.close(fig)
+    return fig
 
-    fig, ax = plt.subplots(figsize=(4.5, 4.5), layout="constrained")
-    points = contour.points
-    if contour.contour is not None:
-        truth = register_contour(points[["x", "y"]].to_numpy(float), contour.contour)
+
+def plot_contour(result, title="Contour"):
+    """The contours of :func:`reconstruct`, over the true one when known."""
+    fig, ax = _pyplot().subplots(figsize=(4.5, 4.5), layout="constrained")
+    if result.contour is not None:
+        xy = result.points[["x", "y"]].to_numpy(float)
+        truth = register_contour(xy, result.contour)
         closed = np.vstack([truth, truth[:1]])
         ax.plot(closed[:, 0], closed[:, 1], color="k", lw=0.8, label="truth")
-    for (m, _), xyz in contour.contours.items():
+    for (m, _), xyz in result.contours.items():
         ax.plot(xyz[:, 0], xyz[:, 1], ms=3, lw=0.5, label=m.upper(), **_STYLE[m])
-    ax.set(xlabel="x (mm)", ylabel="y (mm)", aspect="equal", title="Contour")
+    ax.set(xlabel="x (mm)", ylabel="y (mm)", aspect="equal", title=title)
     ax.legend(fontsize=8)
-    fig.savefig(folder / "contours.png", dpi=120)
-    plt.close(fig)
+    return fig
 
-    fig, ax = plt.subplots(figsize=(5, 4.5), layout="constrained")
-    image = ax.imshow(classified.confusion, vmin=0, vmax=1, cmap="Blues")
-    ticks = range(len(classified.labels))
-    ax.set_xticks(ticks, classified.labels, rotation=45, ha="right", fontsize=8)
-    ax.set_yticks(ticks, classified.labels, fontsize=8)
+
+def plot_confusion(result):
+    """The cross-validated confusion matrix of :func:`train_classifier`."""
+    fig, ax = _pyplot().subplots(figsize=(5, 4.5), layout="constrained")
+    image = ax.imshow(result.confusion, vmin=0, vmax=1, cmap="Blues")
+    ticks = range(len(result.labels))
+    ax.set_xticks(ticks, result.labels, rotation=45, ha="right", fontsize=8)
+    ax.set_yticks(ticks, result.labels, fontsize=8)
     ax.set(xlabel="predicted", ylabel="true",
-           title=f"Materials, cross-validated ({classified.accuracy:.2f})")  # fmt: skip
+           title=f"Materials, cross-validated ({result.accuracy:.2f})")  # fmt: skip
     fig.colorbar(image, ax=ax, shrink=0.8)
-    fig.savefig(folder / "materials.png", dpi=120)
-    plt.close(fig)
+    return fig
 
 
 def _markdown(summary):
@@ -99,6 +107,13 @@ def _markdown(summary):
 
 def write_report(folder, summary, test, deviation, contour, classified):
     """Write the figures, ``summary.md`` and ``summary.json`` into ``folder``."""
-    _figures(folder, test, deviation, contour, classified)
+    figures = {
+        "ranging.png": plot_ranging_deviation(test.shots, deviation),
+        "contours.png": plot_contour(contour),
+        "materials.png": plot_confusion(classified),
+    }
+    for name, fig in figures.items():
+        fig.savefig(folder / name, dpi=120)
+        _pyplot().close(fig)
     (folder / "summary.md").write_text(_markdown(summary))
     (folder / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")

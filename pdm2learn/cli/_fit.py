@@ -1,0 +1,67 @@
+"""``pdm2 fit``: the ranging pipeline fitted on a labelled ranging scan."""
+
+import argparse
+import json
+
+__all__ = ["add_parsers"]
+
+
+def _fit(args):
+    import numpy as np
+
+    from pdm2learn.datasets import load_scan
+    from pdm2learn.workflow import fit_ranging, save_model
+    from pdm2learn.workflow._scans import select
+
+    scan = load_scan(args.scan)
+    try:
+        ranging = fit_ranging(scan, tof=args.tof, rectifier=args.rectifier,
+                              **dict(args.set or []))  # fmt: skip
+        shots, waveforms = select(scan, ("ranging",), "A ranging fit")
+    finally:
+        scan.file.close()
+    distance = shots["distance"].to_numpy()
+    deviation = ranging.transform(waveforms)[:, :2] - distance[:, None]
+    grid = np.unique(distance[np.isfinite(distance)])
+    print(f"ranging fitted on {len(shots)} shots at {grid.size} distances "
+          f"({grid.min():g}–{grid.max():g} mm) of {args.scan}")  # fmt: skip
+    for j, m in enumerate(("oa", "us")):
+        dev = np.abs(deviation[:, j])
+        found = np.isfinite(dev)
+        worst = (f"max |deviation| {dev[found].max():.3f} mm" if found.any()
+                 else "no echo")  # fmt: skip
+        print(f"  {m.upper()}: {found.sum()}/{dev.size} shots ranged, {worst} "
+              "(on its training shots)")  # fmt: skip
+    path = save_model(ranging, args.output, "ranging", scan=str(args.scan),
+                      tof=args.tof, rectifier=args.rectifier)  # fmt: skip
+    print(f"ranging: {path}\nnext: pdm2 calibrate CAL.h5 --ranging {path} -o rig.json")
+    return 0
+
+
+def _assignment(text):
+    """``KEY=VALUE``, VALUE read as JSON when it parses (numbers, lists …)."""
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"must be KEY=VALUE, got {text!r}")
+    try:
+        return key, json.loads(value)
+    except ValueError:
+        return key, value
+
+
+def add_parsers(commands, parents):
+    """Add ``fit`` to the ``pdm2`` subcommands (see ``_scan.add_parsers``)."""
+    parser = commands.add_parser(
+        "fit", parents=parents,
+        help="fit the ranging pipeline on a ranging scan (pdm2 scan --plan ranging)",
+    )  # fmt: skip
+    parser.add_argument("scan", help="the ranging scan file (.h5)")
+    parser.add_argument("-o", "--output", required=True, help="model file (.joblib)")
+    parser.add_argument("--tof", default="cross-correlation",
+                        help="ToF plugin name (pdm2 plugins)")  # fmt: skip
+    parser.add_argument("--rectifier", default="polynomial",
+                        help="rectifier plugin name (pdm2 plugins)")  # fmt: skip
+    parser.add_argument("--set", type=_assignment, action="append",
+                        metavar="KEY=VALUE", help="a step parameter, e.g. "
+                        "tof__false_alarm=1e-5 (repeatable)")  # fmt: skip
+    parser.set_defaults(run=_fit)
