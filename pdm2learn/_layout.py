@@ -21,3 +21,15 @@ FACE_HEIGHT = 30.0  # mm
 # The material carousel: flat samples whose front faces are CAROUSEL_RADIUS mm
 # in front of the axis, one per sector; the plan turns each one to the sensor.
 CAROUSEL_RADIUS = 15.0  # mm
+
+# The calibration rig (pencil lead, 0.25 mm radius): the vertical filament for
+# edge frames stands EDGE_OFFSET (stage X, Y at table angle 0, mm) from the
+# axis, EDGE_LENGTH mm tall, its frames' middle row EDGE_HEIGHT mm up. The
+# emulated rig also shows the horizontal filament for tip frames, its tip at
+# TIP (mm from CENTER, stage axes, table angle 0), held above the vertical
+# one's top so that a tip raster sees only the tip and an edge raster only
+# the edge (a lab swaps one filament for the other instead).
+EDGE_OFFSET = (3.0, -8.0)  # mm
+EDGE_LENGTH = 15.0  # mm
+EDGE_HEIGHT = 5.0  # mm
+TIP = (2.0, -12.0, 25.0)  # mm

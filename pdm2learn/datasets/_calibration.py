@@ -3,8 +3,8 @@
 import numpy as np
 from sklearn.utils import Bunch, check_random_state
 
-from pdm2learn.simulation import VirtualSensor, get_material
-from pdm2learn.simulation._rig import CalibrationRig
+from pdm2learn.simulation import VirtualSensor
+from pdm2learn.simulation._rig import CalibrationRig, filament_waveforms
 
 __all__ = ["make_calibration"]
 
@@ -121,17 +121,9 @@ def make_calibration(
         random_state=rng,
     )
     sensor = VirtualSensor(fs=fs, **sensor_params)
-    waveforms = np.empty((len(shots), sensor.n_samples))
-    lead = get_material("graphite")
-    oa_gain, us_gain = sensor.oa_gain, sensor.us_gain
-    # A thin filament intercepts the US beam (about twice the laser spot wide)
-    # in proportion to its projected width.
-    us_share = np.clip(2 * rig.filament_radius / 0.75, 0, 1) * amplitude**0.25
-    for i in range(len(shots)):
-        sensor.oa_gain = oa_gain * amplitude[i]
-        sensor.us_gain = us_gain * us_share[i]
-        waveforms[i] = sensor.acquire(distance[i : i + 1], lead, random_state=rng)[0]
-    sensor.oa_gain, sensor.us_gain = oa_gain, us_gain
+    waveforms = filament_waveforms(
+        sensor, distance, amplitude, rig.filament_radius, rng
+    )
     return Bunch(
         waveforms=waveforms,
         shots=shots,

@@ -4,43 +4,14 @@ import numpy as np
 from sklearn.utils import Bunch, check_random_state
 
 from pdm2learn.simulation import (
-    Box,
+    OBJECTS,
     CalibrationRig,
-    Cylinder,
-    Sphere,
     VirtualScanner,
     VirtualSensor,
+    object_contour,
 )
 
 __all__ = ["OBJECTS", "make_object_scan"]
-
-# Shapes in the object frame (mm) and the scan height above the turntable.
-# Which modality responds follows from each material in the catalogue.
-OBJECTS = {
-    "aluminium_block": ([Box((1.5, -1.0, 20.0), (40.0, 25.0, 40.0), "aluminium_block",
-                             yaw=0.2)], 20.0),
-    "steel_bottle": ([Cylinder((0.0, 0.0, 0.0), 35.0, 250.0, "steel")], 100.0),
-    "glass_bottle": ([Cylinder((1.0, 0.0, 0.0), 40.0, 220.0, "glass_bottle")], 90.0),
-    "plastic_box": ([Box((0.0, 0.0, 30.0), (60.0, 45.0, 60.0), "polypropylene",
-                         yaw=0.1)], 30.0),
-    "paper_box": ([Box((0.0, 0.0, 95.0), (70.0, 45.0, 190.0), "paperboard")], 95.0),
-    "apple": ([Sphere((0.0, 0.0, 40.0), 40.0, "apple")], 40.0),
-    "black_foam": ([Box((0.0, 0.0, 25.0), (60.0, 40.0, 50.0), "black_foam")], 25.0),
-}  # fmt: skip
-
-
-def _contour(shape, height):
-    """Ground-truth cross-section at ``height`` as a closed polygon (mm)."""
-    if isinstance(shape, Box):
-        hx, hy = 0.5 * shape.size[0], 0.5 * shape.size[1]
-        corners = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
-        c, s = np.cos(shape.yaw), np.sin(shape.yaw)
-        return corners @ np.array([[c, s], [-s, c]]) + shape.center[:2]
-    radius = shape.radius
-    if isinstance(shape, Sphere):
-        radius = np.sqrt(shape.radius**2 - (height - shape.center[2]) ** 2)
-    phi = np.linspace(0, 2 * np.pi, 720, endpoint=False)
-    return np.column_stack([np.cos(phi), np.sin(phi)]) * radius + shape.center[:2]
 
 
 def make_object_scan(
@@ -103,7 +74,7 @@ def make_object_scan(
         waveforms=waveforms,
         shots=shots,
         fs=float(fs),
-        contour=_contour(shapes[0], height),
+        contour=object_contour(shapes[0], height),
         objects=shapes,
         distance=distance,
         truth=truth,

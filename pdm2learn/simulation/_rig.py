@@ -26,12 +26,11 @@ import pandas as pd
 from scipy.special import erf
 from sklearn.utils import check_random_state
 
-__all__ = ["CalibrationRig"]
+from pdm2learn import _layout
+from pdm2learn.simulation._materials import get_material
 
-# The paper's Table I, used as the default hidden truth.
-_PAPER_V = (0.0656, 0.9955, -0.0678)
-_PAPER_N = (-0.0007, 0.0022, 0.9999)
-_PAPER_CENTER = (235.21, 288.17, 0.0)
+__all__ = ["CalibrationRig", "filament_waveforms"]
+
 THETA_STD = float(np.deg2rad(0.05))  # rad, turntable precision
 
 
@@ -54,7 +53,8 @@ class CalibrationRig:
     Parameters
     ----------
     v : array-like of shape (3,), default=the paper's Table I value
-        True beam direction in the stage frame (normalised).
+        True beam direction in the stage frame (normalised; the default rig
+        layout, ``pdm2learn._layout``).
     n : array-like of shape (3,), default=the paper's Table I value
         True turntable axis (normalised).
     center : array-like of shape (3,), default=(235.21, 288.17, 0.0)
@@ -76,12 +76,12 @@ class CalibrationRig:
 
     def __init__(
         self,
-        v=_PAPER_V,
-        n=_PAPER_N,
-        center=_PAPER_CENTER,
+        v=_layout.V,
+        n=_layout.N,
+        center=_layout.CENTER,
         filament_radius=0.25,
         tip=(2.0, -12.0, 5.0),
-        edge_offset=(3.0, -8.0),
+        edge_offset=_layout.EDGE_OFFSET,
         edge_tilt=0.0,
         spot_fwhm=0.39,
     ):
@@ -121,13 +121,20 @@ class CalibrationRig:
         rot = _rotation(self.n, theta)
         return self.center + rot @ (base - self.center), rot @ direction
 
-    def tip_shot(self, stage):
-        """True distance (mm) and relative OA amplitude of tip shots."""
+    def tip_shot(self, stage, theta=0.0):
+        """True distance (mm) and relative OA amplitude of tip shots.
+
+        The horizontal filament stands on the turntable: at true angle
+        ``theta`` (rad, scalar) its tip and axis are turned about the axis
+        (tip frames are taken at 0).
+        """
         stage = np.atleast_2d(stage)
-        a = self._tip_axis()
-        t = ((self.tip - stage) @ a) / (self.v @ a)
+        rot = _rotation(self.n, theta)
+        a = rot @ self._tip_axis()
+        tip = self.center + rot @ (self.tip - self.center)
+        t = ((tip - stage) @ a) / (self.v @ a)
         hit = stage + t[:, None] * self.v
-        rho = np.linalg.norm(hit - self.tip, axis=1)
+        rho = np.linalg.norm(hit - tip, axis=1)
         # Fraction of a Gaussian spot on a disc (offset rho), by quadrature.
         s = self._sigma
         grid = np.linspace(-3 * s, 3 * s, 25)
@@ -294,3 +301,40 @@ class CalibrationRig:
             points[f"var_{c}"] = stage_std**2
         points["var_theta"] = theta_std**2
         return points
+
+
+def filament_waveforms(sensor, distance, amplitude, filament_radius, rng):
+    """Waveforms of graphite-filament shots from their distance and OA amplitude.
+
+    The OA gain scales with the share of the laser spot on the lead
+    (``amplitude``); a thin filament intercepts the US beam (about twice the
+    laser spot wide) in proportion to its projected width.
+
+    Parameters
+    ----------
+    sensor : VirtualSensor
+    distance, amplitude : ndarray of shape (n,)
+        What :meth:`CalibrationRig.tip_shot` / :meth:`~CalibrationRig.edge_shot`
+        return.
+    filament_radius : float
+        In mm.
+    rng : RandomState
+
+    Returns
+    -------
+    waveforms : ndarray of shape (n, n_samples)
+    """
+    lead = get_material("graphite")
+    oa_gain, us_gain = sensor.oa_gain, sensor.us_gain
+    us_share = np.clip(2 * filament_radius / 0.75, 0, 1) * amplitude**0.25
+    waveforms = np.empty((len(distance), sensor.n_samples))
+    try:
+        for i in range(len(distance)):
+            sensor.oa_gain = oa_gain * amplitude[i]
+            sensor.us_gain = us_gain * us_share[i]
+            waveforms[i] = sensor.acquire(
+                distance[i : i + 1], lead, random_state=rng
+            )[0]
+    finally:
+        sensor.oa_gain, sensor.us_gain = oa_gain, us_gain
+    return waveforms

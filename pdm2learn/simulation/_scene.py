@@ -22,11 +22,12 @@ from pdm2learn.simulation._materials import get_material
 from pdm2learn.simulation._rig import _rotation, _unit
 from pdm2learn.simulation._sensor import VirtualSensor
 
-__all__ = ["Box", "Cylinder", "Sphere", "VirtualScanner"]
+__all__ = ["Box", "Cylinder", "Sphere", "VirtualScanner", "render_hits"]
 
 _MISS = np.inf
 THETA_STD = float(np.deg2rad(0.05))  # rad
 US_ACCEPTANCE = float(np.deg2rad(12.0))  # rad
+MAX_RANGE = 30.0  # mm: farther surfaces leave no echo in a record worth modelling
 
 
 @dataclass(frozen=True)
@@ -216,19 +217,47 @@ class VirtualScanner:
         theta = plan["theta"].to_numpy(float)
         theta = theta + self.theta_std * rng.standard_normal(theta.shape)
         distance, incidence, which = self.cast(stage, theta)
-        sensor = self.sensor
-        gains = sensor.oa_gain, sensor.us_gain
-        waveforms = np.empty((len(plan), sensor.n_samples))
-        for i in range(len(plan)):
-            if which[i] < 0 or distance[i] > 30.0:
+        waveforms = render_hits(
+            self.sensor, self.objects, distance, incidence, which,
+            self.us_acceptance, rng,
+        )  # fmt: skip
+        return waveforms, distance
+
+
+def render_hits(sensor, objects, distance, incidence, which, us_acceptance, rng):
+    """Waveforms of ray-cast shots (see :meth:`VirtualScanner.cast`).
+
+    A miss, or a surface farther than 30 mm (out of the record's useful
+    range), gives the sensor's own reverberation and noise only. The gains
+    follow the incidence angle as described in the module docstring.
+
+    Parameters
+    ----------
+    sensor : VirtualSensor
+    objects : sequence of Box, Cylinder or Sphere
+    distance, incidence, which : ndarray of shape (n,)
+        What :meth:`VirtualScanner.cast` returns.
+    us_acceptance : float
+        Incidence angle in rad scale of the US echo's fall-off.
+    rng : RandomState
+
+    Returns
+    -------
+    waveforms : ndarray of shape (n, n_samples)
+    """
+    gains = sensor.oa_gain, sensor.us_gain
+    waveforms = np.empty((len(distance), sensor.n_samples))
+    try:
+        for i in range(len(distance)):
+            if which[i] < 0 or distance[i] > MAX_RANGE:
                 sensor.oa_gain = sensor.us_gain = 0.0
-                material, d = "aluminium_block", 30.0
+                material, d = "aluminium_block", MAX_RANGE
             else:
                 sensor.oa_gain = gains[0] * np.cos(incidence[i])
-                sensor.us_gain = gains[1] * np.exp(
-                    -((incidence[i] / self.us_acceptance) ** 2)
-                )
-                material, d = get_material(self.objects[which[i]].material), distance[i]
+                fall_off = np.exp(-((incidence[i] / us_acceptance) ** 2))
+                sensor.us_gain = gains[1] * fall_off
+                material, d = get_material(objects[which[i]].material), distance[i]
             waveforms[i] = sensor.acquire([d], material, random_state=rng)[0]
+    finally:
         sensor.oa_gain, sensor.us_gain = gains
-        return waveforms, distance
+    return waveforms
