@@ -4,7 +4,7 @@ See ``docs/hardware.md`` for the rig and ``docs/protocol.md`` for the sensor
 controller's protocol.
 """
 
-from pdm2learn.hardware._emulator import Faults, RigEmulator, Scene
+from pdm2learn.hardware._emulator import Faults, RigEmulator
 from pdm2learn.hardware._errors import (
     BoardReset,
     FirmwareError,
@@ -39,7 +39,6 @@ __all__ = [
     "RigError",
     "ScanPlan",
     "Scanner",
-    "Scene",
     "SensorError",
     "SensorLink",
     "SensorTimeout",
