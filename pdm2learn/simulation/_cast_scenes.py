@@ -248,7 +248,7 @@ class CarouselScene(_CastScene):
             # k faces the sensor (azimuth −π/2) at θ = 2πk/K
             phi = -np.pi / 2 - angle
             out = np.array([np.cos(phi), np.sin(phi)])
-            middle = (self.radius + self._THICKNESS / 2) * out
+            middle = (self.radius - self._THICKNESS / 2) * out  # face at radius
             shapes.append(Box((*middle, height / 2), (width, self._THICKNESS, height),
                               material, yaw=float(phi - np.pi / 2)))  # fmt: skip
         return shapes
