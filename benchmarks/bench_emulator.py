@@ -1,9 +1,9 @@
 """Shots per second of an emulated scan (Scanner + RigEmulator, time_scale 0).
 
 Runs ``ScanPlan.rotary`` (n_samples 3200 at fs 10 MHz, one shot per point)
-on the emulated rig and prints shots/s. To compare two source trees side by
-side in one run, pass them with ``--trees``: each is put first on
-``PYTHONPATH`` of a child process, alternately, ``--repeats`` times.
+round the steel bottle on the emulated rig and prints shots/s. To compare two
+source trees side by side in one run, pass them with ``--trees``: each is put
+first on ``PYTHONPATH`` of a child process, alternately, ``--repeats`` times.
 """
 
 import argparse
@@ -26,11 +26,16 @@ def run(n_points):
         Turntable,
     )
 
+    # 10 mm in front of the steel bottle (radius 35 mm) on the default axis
     plan = ScanPlan.rotary(
         np.linspace(0, 2 * np.pi, n_points, endpoint=False), [100.0],
-        x=235.21, y=230.0,
+        x=235.21, y=243.17,
     )  # fmt: skip
-    with RigEmulator("stock") as rig, tempfile.TemporaryDirectory() as tmp:
+    try:
+        rig = RigEmulator("stock", scene="steel_bottle")
+    except (TypeError, ValueError):  # a tree from before scenes: its own Scene
+        rig = RigEmulator("stock")
+    with rig, tempfile.TemporaryDirectory() as tmp:
         motion = GcodeMotion(rig.motion_port, boot_timeout=2.0)
         sensor = SensorLink(rig.sensor_port)
         table = Turntable.from_config({"wiring": "extruder"}, motion=motion)
