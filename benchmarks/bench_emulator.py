@@ -31,10 +31,14 @@ def run(n_points):
         np.linspace(0, 2 * np.pi, n_points, endpoint=False), [100.0],
         x=235.21, y=243.17,
     )  # fmt: skip
-    try:
+    import pdm2learn.hardware as hardware
+
+    if hasattr(hardware, "Scene"):  # a tree from before the simulation scenes
+        bottle = hardware.Scene(center=(235.21, 288.17), a=35.0, b=35.0,
+                                z_top=250.0, material="steel")  # fmt: skip
+        rig = RigEmulator("stock", scene=bottle)
+    else:
         rig = RigEmulator("stock", scene="steel_bottle")
-    except (TypeError, ValueError):  # a tree from before scenes: its own Scene
-        rig = RigEmulator("stock")
     with rig, tempfile.TemporaryDirectory() as tmp:
         motion = GcodeMotion(rig.motion_port, boot_timeout=2.0)
         sensor = SensorLink(rig.sensor_port)

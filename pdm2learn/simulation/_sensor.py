@@ -428,14 +428,8 @@ class VirtualSensor:
         rng = check_random_state(random_state)
         n = self.n_samples
         n_fft, grid, f = self._frequencies(None if geometry is None else geometry[0])
-        oa_response, us_response = self._responses(f)
+        oa_response, us_response, reverb, alpha = self._fixed_spectra(n_fft, f)
         reflection = material.reflection_coefficient(f)
-        reverb = sum(
-            self.reverb_amplitude * self.reverb_decay**k
-            * np.exp(-2j * np.pi * f * (self.reverb_delay + k * self.reverb_period))
-            for k in range(self.reverb_echoes)
-        )  # fmt: skip
-        alpha = air_absorption(f, self.temperature, self.humidity, self.pressure)
         waveforms = np.empty((d.size, n))
         for start in range(0, d.size, _CHUNK):
             chunk = d[start : start + _CHUNK]
@@ -465,6 +459,38 @@ class VirtualSensor:
                 spectrum, n_fft, axis=1
             )[:, :n] + self._noise(chunk.size, n, rng)
         return self._digitise(waveforms)
+
+    def _fixed_spectra(self, n_fft, f):
+        """Responses, reverberation and air absorption on the frequency grid.
+
+        They depend on the settings only, so the last ones computed are kept,
+        keyed on every setting they use: an emulated scan renders thousands of
+        single shots with one sensor, and these took a third of each.
+        """
+        try:
+            key = (
+                n_fft, self.fs, self.band_frequencies, self.band_amplitudes,
+                self.band_widths, self.modes, self.reverb_amplitude,
+                self.reverb_decay, self.reverb_delay, self.reverb_period,
+                self.reverb_echoes, self.temperature, self.humidity, self.pressure,
+            )  # fmt: skip
+            hash(key)
+        except TypeError:  # e.g. band parameters given as lists: not cached
+            key = None
+        cached = getattr(self, "_spectra_cache", None)
+        if key is not None and cached is not None and cached[0] == key:
+            return cached[1]
+        oa_response, us_response = self._responses(f)
+        reverb = sum(
+            self.reverb_amplitude * self.reverb_decay**k
+            * np.exp(-2j * np.pi * f * (self.reverb_delay + k * self.reverb_period))
+            for k in range(self.reverb_echoes)
+        )  # fmt: skip
+        alpha = air_absorption(f, self.temperature, self.humidity, self.pressure)
+        spectra = (oa_response, us_response, reverb, alpha)
+        if key is not None:
+            self._spectra_cache = (key, spectra)
+        return spectra
 
     def _digitise(self, waveforms):
         """Amplifier gain, then clipping and quantisation by the ADC."""
