@@ -67,11 +67,15 @@ def main():
             env = dict(os.environ, PYTHONPATH=tree)
             out = subprocess.run(
                 [sys.executable, __file__, "--n-points", str(args.n_points)],
-                env=env, capture_output=True, text=True, check=True,
+                env=env, capture_output=True, text=True,
             )  # fmt: skip
+            if out.returncode:
+                print(f"{tree}: run failed:\n{out.stderr[-2000:]}", file=sys.stderr)
+                continue
             rates[tree].append(float(out.stdout.split()[0]))
     for tree, r in rates.items():
-        print(f"{tree}: {' '.join(f'{x:.1f}' for x in r)} shots/s (best {max(r):.1f})")
+        best = f" (best {max(r):.1f})" if r else ""
+        print(f"{tree}: {' '.join(f'{x:.1f}' for x in r)} shots/s{best}")
 
 
 if __name__ == "__main__":
