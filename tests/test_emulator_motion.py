@@ -13,6 +13,7 @@ from pdm2learn.hardware import (
     RigEmulator,
     Scanner,
     ScanPlan,
+    SensorError,
     SensorLink,
     Turntable,
 )
@@ -128,3 +129,17 @@ def test_scene_is_a_rig_scene_or_its_name():
         RigEmulator(scene="teapot")
     with pytest.raises(ValueError, match="scene must be a RigScene or the name"):
         RigEmulator(scene=object())
+
+
+class _Unrenderable(type(make_scene("apple"))):
+    def render(self, stage, theta, sensor, random_state=None):
+        raise ValueError("the head is inside the apple")
+
+
+def test_a_scene_that_cannot_render_answers_an_error():
+    with RigEmulator(scene=_Unrenderable("apple")) as rig:
+        sensor = SensorLink(rig.sensor_port)
+        sensor.open()
+        with pytest.raises(SensorError, match=r"refused 'TRIG'.*error render the head"):
+            sensor.acquire()
+        sensor.close()

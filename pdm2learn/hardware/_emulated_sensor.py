@@ -7,6 +7,7 @@ the (first) laser shot fires: the head's real position in its queued moves
 real angle, both including the motion board's positioning errors.
 """
 
+import logging
 import time
 import zlib
 
@@ -17,6 +18,8 @@ from pdm2learn.hardware._frames import KIND_REPLY, KIND_WAVEFORM, encode_frame
 from pdm2learn.simulation import FocusedAperture, VirtualSensor
 
 __all__ = ["EmulatedSensorController"]
+
+logger = logging.getLogger("pdm2learn.hardware.emulator")
 
 
 class EmulatedSensorController(PtyDevice):
@@ -136,9 +139,14 @@ class EmulatedSensorController(PtyDevice):
             return
         pose = self.rig.true_pose(first_shot)
         t_trigger = round((first_shot - self.booted) * 1e6)  # µs, first shot
-        wave = self.rig.scene.render(
-            pose[:3], pose[3], sensor, random_state=self.rig.noise_rng
-        )
+        try:
+            wave = self.rig.scene.render(
+                pose[:3], pose[3], sensor, random_state=self.rig.noise_rng
+            )
+        except ValueError as error:  # a scene that cannot render this pose
+            logger.exception("scene %r cannot render %s", self.rig.scene, pose)
+            self.reply(tag, f"error render {str(error)[:40]}")
+            return
         codes = np.round(wave / self.LSB)
         clipped = bool(np.any(np.abs(codes) > 32767))
         samples = np.clip(codes, -32768, 32767).astype("<i2")

@@ -239,8 +239,7 @@ class RigEmulator:
 
     @property
     def angle(self):
-        """Angle in rad the turntable was commanded to (E moves that were not
-        refused), without its positioning error."""
+        """Commanded turntable angle in rad (E moves not refused), without error."""
         return math.radians(self._motion.table_units * self.degrees_per_unit)
 
     def true_pose(self, t=None):
