@@ -18,7 +18,9 @@ __all__ = ["ScanPlan"]
 KINDS = ("ranging", "material", "tip", "edge", "object", "wire", "angle", "scan")
 LABEL_BYTES = 64  # the scan file's label column
 PLANS = ("ranging", "materials", "calibration", "object", "wire", "angle")
-_CX, _CY, _ = _layout.CENTER
+_CX, _CY, _CZ = _layout.CENTER
+_TIP = tuple(c + t for c, t in zip(_layout.CENTER, _layout.TIP, strict=True))
+_EDGE = (_CX + _layout.EDGE_OFFSET[0], _CY + _layout.EDGE_OFFSET[1])
 
 
 def _grid(n, step):
@@ -251,9 +253,9 @@ class ScanPlan:
 
     @classmethod
     def calibration(
-        cls, *, tip=(_CX + 2.0, _CY - 12.0, 5.0), tip_depths=(7.0, 7.5, 12.5, 13.0),
-        tip_span=2.4, tip_step=0.15, edge=(_CX + 3.0, _CY - 8.0),
-        edge_radius=0.25, edge_depth=10.0, edge_height=5.0, edge_rows=7,
+        cls, *, tip=_TIP, tip_depths=(7.0, 7.5, 12.5, 13.0),
+        tip_span=2.4, tip_step=0.15, edge=_EDGE,
+        edge_radius=0.25, edge_depth=10.0, edge_height=_layout.EDGE_HEIGHT, edge_rows=7,
         row_spacing=1.0, row_span=3.0, row_step=0.1, angles=(0.0, np.pi),
         center=(_CX, _CY), name="calibration",
     ):  # fmt: skip

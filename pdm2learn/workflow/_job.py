@@ -101,7 +101,7 @@ def run_job(folder, *, source="emulated", object="steel_bottle", records=20,
     for sub in ("scans", "models"):
         (folder / sub).mkdir(parents=True, exist_ok=True)
     carousel = make_scene("materials")
-    labels = list(carousel.truth["labels"])
+    labels = list(carousel.truth["materials"])
     plans = {
         "ranging": ("ranging_target", ScanPlan.ranging(), 4),
         "calibration": ("calibration_rig", ScanPlan.calibration(), 1),
