@@ -18,8 +18,8 @@ HEAVY = ("numpy", "scipy", "sklearn", "sktime", "pandas", "h5py", "matplotlib",
          "serial")  # fmt: skip
 
 
-def test_demo_prints_the_summary_and_writes_figures(tmp_path, capsys):
-    assert main(["demo", "--output-dir", str(tmp_path)]) == 0
+def test_ranging_demo_prints_the_summary_and_writes_figures(tmp_path, capsys):
+    assert main(["ranging-demo", "--output-dir", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert {p.name for p in tmp_path.iterdir()} >= {"ranging_oa.png", "ranging_us.png"}
     rows = [line.split() for line in out.splitlines() if line.startswith("  OA ")]
@@ -85,8 +85,9 @@ def _run_pdm2(*argv, env=None):
 
 
 def test_help_imports_no_stage_and_no_heavy_library():
-    commands = ["demo", "plugins", "calibrate", "reconstruct", "scan", "emulate",
-                "classify", "simulate", "beam-profile", "surface-angle"]  # fmt: skip
+    commands = ["demo", "ranging-demo", "plugins", "fit", "calibrate", "reconstruct",
+                "scan", "emulate", "classify", "simulate", "beam-profile",
+                "surface-angle"]  # fmt: skip
     code = f"""
 import sys
 from pdm2learn.cli import main
@@ -135,12 +136,20 @@ def test_version_is_the_package_version(capsys):
 
 
 def test_choice_names_are_the_library_names():
-    from pdm2learn.cli._names import MATERIAL_SET_NAMES, OBJECT_NAMES
+    from pdm2learn.cli._names import (
+        MATERIAL_SET_NAMES,
+        OBJECT_NAMES,
+        PLAN_NAMES,
+        SCENE_NAMES,
+    )
     from pdm2learn.datasets import MATERIAL_SETS
     from pdm2learn.datasets._objects import OBJECTS
+    from pdm2learn.hardware._plans import PLANS
+    from pdm2learn.simulation import SCENES
 
     assert OBJECT_NAMES == tuple(OBJECTS)
     assert MATERIAL_SET_NAMES == tuple(sorted(MATERIAL_SETS))
+    assert SCENE_NAMES == SCENES and PLAN_NAMES[: len(PLANS)] == PLANS
 
 
 def _bracketed(line):

@@ -12,6 +12,7 @@ import math
 __all__ = [
     "UsageError",
     "angle",
+    "assignment",
     "count",
     "feedrate",
     "json_object",
@@ -103,6 +104,17 @@ def feedrate(text):
         return check_feedrate(text)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def assignment(text):
+    """``KEY=VALUE`` as a pair, VALUE read as JSON when it parses (numbers …)."""
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"must be KEY=VALUE, got {text!r}")
+    try:
+        return key, json.loads(value)
+    except ValueError:
+        return key, value
 
 
 def json_object(text):

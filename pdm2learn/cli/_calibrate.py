@@ -35,10 +35,11 @@ def _report(calibrator, truth):
     print(format_calibration_table(calibration_table(calibrator), truth=truth))
     if calibrator.ambiguous_:
         alt = calibrator.alternative_
-        print("warning: every edge frame pair is a half turn, so a second exact "
-              f"solution exists (n = {alt['n'].round(4).tolist()}); it is recorded "
-              "in the file; add an edge frame at another angle to remove "
-              "it.")  # fmt: skip
+        print("note: the edge frames are half a turn apart, which also fits a "
+              f"second axis (n = {alt['n'].round(4).tolist()}, recorded in the "
+              "file); the one nearest the vertical was kept. Edge frames at a "
+              "third angle (pdm2 scan --plan calibration --angles 0,90,180) "
+              "decide it from the data.")  # fmt: skip
     if truth is not None:
         v, n, c = calibration_errors(calibrator.v_, calibrator.n_,
                                      calibrator.center_, truth)  # fmt: skip

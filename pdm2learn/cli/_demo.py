@@ -1,7 +1,11 @@
-"""``pdm2 demo``: the paper's ranging experiment (§V-B) on the virtual sensor."""
+"""``pdm2 demo``: the whole job on the emulated rig; ``pdm2 ranging-demo``: the
+paper's ranging experiment (§V-B) on the virtual sensor."""
 
 import warnings
 from pathlib import Path
+
+from pdm2learn.cli._names import SCENE_NAMES
+from pdm2learn.cli._progress import Progress
 
 __all__ = ["add_parsers"]
 
@@ -9,7 +13,22 @@ _DEPTH_OF_FOCUS = (8.0, 12.5)  # mm, paper §V-B
 _PAPER = {"oa": 0.16, "us": 0.20}  # mm, max rectified deviation over 6–18 mm
 
 
-def _demo(args):
+def _job(args):
+    from pdm2learn.workflow import run_job
+
+    print(f"The whole job on the {args.source} rig: ranging sweep, calibration rig, "
+          f"{args.object}, material carousel -> {args.output_dir}/")  # fmt: skip
+    summary = run_job(
+        args.output_dir, source=args.source, object=args.object,
+        records=args.records, classifier=args.classifier, seed=args.seed,
+        progress=lambda name: Progress(label=f"{name:11s}"), log=print,
+        **({"time_scale": args.time_scale} if args.source == "emulated" else {}),
+    )  # fmt: skip
+    print((Path(args.output_dir) / "summary.md").read_text())
+    return 0 if summary["materials"]["accuracy"] > 0 else 1
+
+
+def _ranging_demo(args):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -65,13 +84,32 @@ def _demo(args):
 
 
 def add_parsers(commands, parents):
-    """Add ``demo`` to the ``pdm2`` subcommands (see ``_scan.add_parsers``)."""
+    """Add ``demo`` and ``ranging-demo`` to the ``pdm2`` subcommands."""
     demo = commands.add_parser(
-        "demo",
-        parents=parents,
-        help="run the paper's ranging experiment on the virtual sensor",
-    )
-    demo.add_argument("--output-dir", default="demo-output", help="where figures go")
-    demo.add_argument("--fs", type=float, default=10e6, help="sampling rate in Hz")
-    demo.add_argument("--seed", type=int, default=0, help="seed of the training draw")
-    demo.set_defaults(run=_demo)
+        "demo", parents=parents,
+        help="the whole job on the emulated rig: record and fit the ranging, "
+        "calibrate, reconstruct an object, classify materials; a report folder",
+    )  # fmt: skip
+    demo.add_argument("--output-dir", default="demo-output",
+                      help="the report folder")  # fmt: skip
+    demo.add_argument("--source", default="emulated",
+                      help="a source that renders scenes: emulated (through the "
+                      "serial code) or virtual")  # fmt: skip
+    demo.add_argument("--object", default="steel_bottle", choices=SCENE_NAMES,
+                      help="the object whose contour is scanned")  # fmt: skip
+    demo.add_argument("--records", type=int, default=20,
+                      help="material records per carousel sample")  # fmt: skip
+    demo.add_argument("--classifier", default="boss", help="classifier plugin name")
+    demo.add_argument("--time-scale", type=float, default=0.0,
+                      help="emulator time factor (0: instant)")  # fmt: skip
+    demo.add_argument("--seed", type=int, default=0)
+    demo.set_defaults(run=_job)
+    ranging = commands.add_parser(
+        "ranging-demo", parents=parents,
+        help="the paper's ranging experiment on the virtual sensor",
+    )  # fmt: skip
+    ranging.add_argument("--output-dir", default="demo-output", help="where figures go")
+    ranging.add_argument("--fs", type=float, default=10e6, help="sampling rate in Hz")
+    ranging.add_argument("--seed", type=int, default=0,
+                         help="seed of the training draw")  # fmt: skip
+    ranging.set_defaults(run=_ranging_demo)

@@ -1,7 +1,6 @@
 """``pdm2 fit``: the ranging pipeline fitted on a labelled ranging scan."""
 
-import argparse
-import json
+from pdm2learn.cli._args import assignment
 
 __all__ = ["add_parsers"]
 
@@ -38,17 +37,6 @@ def _fit(args):
     return 0
 
 
-def _assignment(text):
-    """``KEY=VALUE``, VALUE read as JSON when it parses (numbers, lists …)."""
-    key, sep, value = text.partition("=")
-    if not sep or not key:
-        raise argparse.ArgumentTypeError(f"must be KEY=VALUE, got {text!r}")
-    try:
-        return key, json.loads(value)
-    except ValueError:
-        return key, value
-
-
 def add_parsers(commands, parents):
     """Add ``fit`` to the ``pdm2`` subcommands (see ``_scan.add_parsers``)."""
     parser = commands.add_parser(
@@ -61,7 +49,7 @@ def add_parsers(commands, parents):
                         help="ToF plugin name (pdm2 plugins)")  # fmt: skip
     parser.add_argument("--rectifier", default="polynomial",
                         help="rectifier plugin name (pdm2 plugins)")  # fmt: skip
-    parser.add_argument("--set", type=_assignment, action="append",
+    parser.add_argument("--set", type=assignment, action="append",
                         metavar="KEY=VALUE", help="a step parameter, e.g. "
                         "tof__false_alarm=1e-5 (repeatable)")  # fmt: skip
     parser.set_defaults(run=_fit)

@@ -13,5 +13,21 @@ OBJECT_NAMES = (
     "black_foam",
 )
 
+# pdm2learn.simulation.SCENES: what the emulated and virtual rigs can show.
+SCENE_NAMES = (
+    *OBJECT_NAMES,
+    "calibration_rig",
+    "ranging_target",
+    "glass_slide",
+    "materials",
+    "copper_wire",
+    "tungsten_wire",
+    "angled_block",
+)
+
+# The plans of pdm2learn.hardware._plans.PLANS, then the general ones.
+PLAN_NAMES = ("ranging", "materials", "calibration", "object", "wire", "angle",
+              "raster", "rotary")  # fmt: skip
+
 # sorted(pdm2learn.datasets.MATERIAL_SETS).
 MATERIAL_SET_NAMES = ("challenging", "daily", "thickness")

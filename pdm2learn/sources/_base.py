@@ -50,9 +50,10 @@ class Source(abc.ABC):
         """Yield the shots of ``plan`` from shot ``start``."""
         yield from self.scanner().scan(plan, start)
 
-    def acquire(self, plan, path, resume=False, progress=None):
+    def acquire(self, plan, path, resume=False, progress=None, salvage=False):
         """Run ``plan`` into the scan file ``path``; see ``Scanner.acquire``."""
-        return self.scanner().acquire(plan, path, resume=resume, progress=progress)
+        return self.scanner().acquire(plan, path, resume=resume, progress=progress,
+                                      salvage=salvage)  # fmt: skip
 
     @abc.abstractmethod
     def close(self):

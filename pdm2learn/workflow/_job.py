@@ -105,7 +105,7 @@ def run_job(folder, *, source="emulated", object="steel_bottle", records=20,
     plans = {
         "ranging": ("ranging_target", ScanPlan.ranging(), 4),
         "calibration": ("calibration_rig", ScanPlan.calibration(), 1),
-        "object": (object, ScanPlan.object(radius=_nominal_radius(object)), 1),
+        "object": (object, ScanPlan.object(radius=nominal_radius(object)), 1),
         "materials": ("materials", ScanPlan.materials(labels, records), 1),
     }
     scans, seconds = {}, {}
@@ -201,8 +201,12 @@ def run_job(folder, *, source="emulated", object="steel_bottle", records=20,
     return summary
 
 
-def _nominal_radius(name):
-    """The scan radius of an object: its truth's mean contour radius (mm)."""
+def nominal_radius(name):
+    """The scan radius of a scene's object: its true contour's mean radius (mm).
+
+    What a lab measures with a ruler before it scans; the object plan stands
+    the sensor that far from the axis plus the standoff.
+    """
     from pdm2learn.simulation import make_scene
 
     contour = np.asarray(make_scene(name).truth["contour"], dtype=float)
