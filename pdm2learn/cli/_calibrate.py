@@ -41,10 +41,14 @@ def _report(calibrator, truth):
               "third angle (pdm2 scan --plan calibration --angles 0,90,180) "
               "decide it from the data.")  # fmt: skip
     if truth is not None:
-        v, n, c = calibration_errors(calibrator.v_, calibrator.n_,
+        from pdm2learn.workflow._job import center_errors
+
+        v, n, _ = calibration_errors(calibrator.v_, calibrator.n_,
                                      calibrator.center_, truth)  # fmt: skip
-        print(f"error against the scene's truth: v {v:.3f}°, n {n:.3f}°, "
-              f"centre {c:.3f} mm (⊥ n)")  # fmt: skip
+        across, along = center_errors(calibrator, truth)
+        print(f"error against the scene's truth: v {v:.3f}°, n {n:.3f}°, centre "
+              f"{across:.3f} mm across the beam and {along:+.3f} mm along it (the "
+              "ranging's zero, which cancels in reconstructions)")  # fmt: skip
 
 
 def _calibrate(args):

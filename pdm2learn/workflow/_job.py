@@ -145,21 +145,23 @@ def run_job(folder, *, source="emulated", object="steel_bottle", records=20,
     save_calibration(cal, folder / "rig.json",
                      scan=str(folder / "scans" / "calibration.h5"))  # fmt: skip
     truth = scans["calibration"].attrs["scene"]["truth"]
-    offset = cal.center_ - np.asarray(truth["center"])
-    n_true = np.asarray(truth["n"])
+    across, along = center_errors(cal, truth)
     summary["calibration"] = {
         "v": cal.v_.tolist(), "n": cal.n_.tolist(),
         "center_mm": cal.center_.tolist(),
         "std": np.sqrt(np.clip(np.diag(cal.covariance_), 0, None)).tolist(),
         "v_error_deg": _angle(cal.v_, truth["v"]),
         "n_error_deg": _angle(cal.n_, truth["n"]),
-        "center_error_mm": float(np.linalg.norm(offset - (offset @ n_true) * n_true)),
+        "center_error_across_beam_mm": across,
+        "center_error_along_beam_mm": along,
         "centre_points": {k: int(v) for k, v in
                           calibrated.points["kind"].value_counts().items()},
     }  # fmt: skip
     c = summary["calibration"]
     log(f"calibration: v {c['v_error_deg']:.3f}°, n {c['n_error_deg']:.3f}°, "
-        f"centre {c['center_error_mm']:.3f} mm from the truth")  # fmt: skip
+        f"centre {c['center_error_across_beam_mm']:.3f} mm across the beam, "
+        f"{c['center_error_along_beam_mm']:+.3f} mm along it (the ranging's zero) "
+        "from the truth")  # fmt: skip
 
     contour = reconstruct(scans["object"], ranging, cal)
     contour.reconstructor.export(contour.points, folder / "object.csv")
@@ -199,6 +201,27 @@ def run_job(folder, *, source="emulated", object="steel_bottle", records=20,
     for scan in scans.values():
         scan.file.close()
     return summary
+
+
+def center_errors(calibrator, truth):
+    """The calibrated centre's error from the truth, across and along the beam.
+
+    A constant offset ``b`` of the ranging's zero (the commanded distances
+    are stage travel from where the lab took the target's face to be) moves
+    ``X_R`` by ``b v`` and cancels in every reconstruction, so only the error
+    across the beam (and ⊥ ``n``) measures the calibration; the share along
+    the beam is reported apart.
+
+    Returns
+    -------
+    across, along : float
+        In mm; ``along`` is signed (positive along ``v``).
+    """
+    n = np.asarray(truth["n"], dtype=float)
+    offset = calibrator.center_ - np.asarray(truth["center"], dtype=float)
+    offset = offset - (offset @ n) * n
+    along = float(offset @ calibrator.v_)
+    return float(np.linalg.norm(offset - along * calibrator.v_)), along
 
 
 def nominal_radius(name):

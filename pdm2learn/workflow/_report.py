@@ -78,7 +78,10 @@ def _markdown(summary):
     lines += [
         f"| calibration | v error (°) | {c['v_error_deg']:.3f} | – |",
         f"| calibration | n error (°) | {c['n_error_deg']:.3f} | – |",
-        f"| calibration | centre error ⊥ n (mm) | {c['center_error_mm']:.3f} | – |",
+        f"| calibration | centre error across the beam (mm) | "
+        f"{c['center_error_across_beam_mm']:.3f} | – |",
+        f"| calibration | centre offset along the beam (mm) ¹ | "
+        f"{c['center_error_along_beam_mm']:+.3f} | – |",
     ]
     for m in ("oa", "us"):
         if m in rec:
@@ -101,7 +104,13 @@ def _markdown(summary):
         pairs = zip(c[key], std[k], strict=True)
         cells = "; ".join(f"{x:.4f} ± {s:.4f}" for x, s in pairs)
         lines.append(f"- {name}: [{cells}] (paper: {paper['calibration'][key]})")
-    lines += ["", "Figures: ranging.png, contours.png, materials.png.", ""]
+    lines += [
+        "",
+        "¹ The ranging is fitted on commanded distances, stage travel from where "
+        "the target's face was taken to be; an offset of that zero moves the "
+        "centre along the beam by as much and cancels in every reconstruction.",
+        "", "Figures: ranging.png, contours.png, materials.png.", "",
+    ]
     return "\n".join(lines)
 
 
