@@ -13,9 +13,9 @@ import zlib
 
 import numpy as np
 
+from pdm2learn.hardware._digitiser import LSB, RATES, SceneDigitiser
 from pdm2learn.hardware._emulated_device import PtyDevice
 from pdm2learn.hardware._frames import KIND_REPLY, KIND_WAVEFORM, encode_frame
-from pdm2learn.simulation import FocusedAperture, VirtualSensor
 
 __all__ = ["EmulatedSensorController"]
 
@@ -25,8 +25,8 @@ logger = logging.getLogger("pdm2learn.hardware.emulator")
 class EmulatedSensorController(PtyDevice):
     """The STM32 digitiser speaking docs/protocol.md, on the virtual sensor."""
 
-    LSB = 1 / 2048  # sensor units per ADC code
-    RATES = (2_500_000, 20_000_000)
+    LSB = LSB  # sensor units per ADC code
+    RATES = RATES
 
     def __init__(self, rig):
         super().__init__(rig, "sensor")
@@ -36,7 +36,7 @@ class EmulatedSensorController(PtyDevice):
         self.average = 1
         self.seq = 0
         self.booted = time.monotonic()
-        self._sensors = {}
+        self.digitiser = SceneDigitiser(rig.scene, rig.temperature)
 
     def receive(self, data):
         self._rx += data
@@ -117,22 +117,7 @@ class EmulatedSensorController(PtyDevice):
         else:
             self.reply(tag, f"error unknown command {verb!r}")
 
-    def _sensor(self):
-        """The virtual sensor of the current settings (built once per setting)."""
-        key = (self.rate, self.length, self.average)
-        if key not in self._sensors:
-            aperture = FocusedAperture() if self.rig.scene.beam == "aperture" else None
-            self._sensors[key] = VirtualSensor(
-                fs=self.rate,
-                duration=self.length / self.rate,
-                n_average=self.average,
-                temperature=self.rig.temperature,
-                aperture=aperture,
-            )
-        return self._sensors[key]
-
     def trigger(self, tag, armed):
-        sensor = self._sensor()
         laser_period = 1.0 / self.rig.laser_rate
         first_shot = time.monotonic() + armed * laser_period * self.rig.time_scale
         if not self.sleep(laser_period * (self.average + armed)):
@@ -140,16 +125,14 @@ class EmulatedSensorController(PtyDevice):
         pose = self.rig.true_pose(first_shot)
         t_trigger = round((first_shot - self.booted) * 1e6)  # µs, first shot
         try:
-            wave = self.rig.scene.render(
-                pose[:3], pose[3], sensor, random_state=self.rig.noise_rng
-            )
+            samples, clipped = self.digitiser.shoot(
+                pose[:3], pose[3], self.rate, self.length, self.average,
+                random_state=self.rig.noise_rng,
+            )  # fmt: skip
         except ValueError as error:  # a scene that cannot render this pose
             logger.exception("scene %r cannot render %s", self.rig.scene, pose)
             self.reply(tag, f"error render {str(error)[:40]}")
             return
-        codes = np.round(wave / self.LSB)
-        clipped = bool(np.any(np.abs(codes) > 32767))
-        samples = np.clip(codes, -32768, 32767).astype("<i2")
         seq = self.seq
         self.rig.record("sensor_pose", "", seq=seq, stage=pose[:3], theta=pose[3])
         self.send_frame(

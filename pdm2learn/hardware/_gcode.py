@@ -26,6 +26,7 @@ __all__ = [
     "Position",
     "Reply",
     "check_feedrate",
+    "check_target",
     "checksum",
     "format_line",
     "parse_reply",
@@ -116,6 +117,17 @@ def check_feedrate(feedrate, unit="mm/s"):
             f"the speed in {unit}, e.g. 50."
         )
     return value
+
+
+def check_target(axis, value, limits=CHIRON_LIMITS):
+    """Refuse a stage target outside the soft limits with :class:`ValueError`."""
+    low, high = limits[axis]
+    if not low <= value <= high:
+        raise ValueError(
+            f"{axis}={value!r} mm is outside the stage's soft limits "
+            f"[{low:g}, {high:g}] mm; Marlin would clamp it silently. Move "
+            "the plan inside the limits."
+        )
 
 
 def checksum(data):
@@ -550,13 +562,7 @@ class GcodeMotion(SerialClient):
         for axis, value in (("x", x), ("y", y), ("z", z)):
             if value is None:
                 continue
-            low, high = self.limits[axis]
-            if not low <= value <= high:
-                raise ValueError(
-                    f"{axis}={value!r} mm is outside the stage's soft limits "
-                    f"[{low:g}, {high:g}] mm; Marlin would clamp it silently. Move "
-                    "the plan inside the limits."
-                )
+            check_target(axis, value, self.limits)
             words.append(f"{axis.upper()}{value:.3f}")
         if len(words) == 1:
             raise ValueError("give at least one of x, y, z (mm).")

@@ -11,5 +11,13 @@ from pdm2learn.sources._base import CAPABILITIES, Source
 from pdm2learn.sources._emulated import EmulatedRig
 from pdm2learn.sources._replay import ReplayRig
 from pdm2learn.sources._serial import SerialRig
+from pdm2learn.sources._virtual import VirtualRig
 
-__all__ = ["CAPABILITIES", "EmulatedRig", "ReplayRig", "SerialRig", "Source"]
+__all__ = [
+    "CAPABILITIES",
+    "EmulatedRig",
+    "ReplayRig",
+    "SerialRig",
+    "Source",
+    "VirtualRig",
+]
