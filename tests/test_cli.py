@@ -197,7 +197,9 @@ def test_scan_emulated_plan_file(tmp_path, capsys):
     assert main(["scan", "--emulate", "--plan-file", str(plan_file), "--n-samples",
                  "500", "-o", str(out)]) == 0  # fmt: skip
     printed = capsys.readouterr()
-    assert "ScanPlan('calibration', 6 points): 6 shots" in printed.err
+    assert "ScanPlan('calibration', 6 points) on the emulated source: 6 shots" in (
+        printed.err
+    )
     assert printed.out.startswith(f"6/6 shots in {out}; 0 frame(s) lost")
     data = load_scan(out)
     assert len(data.waveforms) == 6
@@ -273,7 +275,7 @@ def test_a_user_sees_the_error_line_and_the_exit_status():
          "pdm2 scan: error: argument --angles: the step must be a finite number "
          "other than 0, got '0:360:0'"),
         (["scan", "--z", "40,high", "-o", "s.h5"], 2,
-         "pdm2 scan: error: argument --z: must be start:stop:step or numbers "
+         "pdm2 scan: error: argument --heights/--z: must be start:stop:step or numbers "
          "separated by commas, got '40,high'"),
         (["scan", "--xs", "10:0:5", "-o", "s.h5"], 2,
          "pdm2 scan: error: argument --xs: gives no values, got '10:0:5'"),

@@ -112,7 +112,7 @@ def test_moves_land_with_errors_m114_reports_the_commanded_position(tmp_path):
         Scanner(motion, sensor, table, n_samples=3200).acquire(plan, tmp_path / "s.h5")
         poses = rig.events("sensor_pose")
     data = load_scan(tmp_path / "s.h5")
-    np.testing.assert_allclose(data.position, plan.targets)  # M114: commanded
+    np.testing.assert_allclose(data.shots[["sx", "sy", "sz"]], plan.targets)  # M114
     true = np.array([e["stage"] for e in poses])
     error = np.abs(true - plan.targets)
     assert 0 < error.max() < 6 * 0.01  # landed off target by stage_std

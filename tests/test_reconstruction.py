@@ -143,3 +143,14 @@ def test_contour_error_accepts_a_closed_polygon_and_refuses_non_finite():
         contour_error(points, np.vstack([square, [np.nan, 0.0]]), register=False)
     with pytest.raises(ValueError, match="at least 2 distinct polygon vertices"):
         contour_error(points, np.array([[1.0, 1.0], [1.0, 1.0]]), register=False)
+
+
+def test_registration_from_points_on_part_of_the_outline():
+    # US sees a box only near normal incidence: a few points on two faces.
+    rng = np.random.default_rng(0)
+    box = np.array([[-35.0, -22.5], [35.0, -22.5], [35.0, 22.5], [-35.0, 22.5]])
+    long_face = np.column_stack([np.linspace(-10, 10, 5), np.full(5, -22.5)])
+    short_face = np.column_stack([np.full(2, 35.0), [-3.0, 3.0]])
+    points = np.vstack([long_face, short_face]) + 0.02 * rng.standard_normal((7, 2))
+    error = contour_error(points, box)
+    assert error.mean() < 0.05 and error.max() < 0.1  # mm

@@ -28,7 +28,7 @@ DEFAULT_SCENES = {"ranging": "ranging_target", "materials": "materials",
 
 
 def _scene(args):
-    return args.object or DEFAULT_SCENES[args.plan]
+    return args.object or DEFAULT_SCENES[args.plan or "object"]
 
 
 def _plan(args, source):

@@ -204,7 +204,8 @@ def register_contour(points, contour):
 
     A caliper gives an object's cross-section shape, not where it stands on
     the turntable; the pose is the one that brings the contour closest to the
-    reconstructed points (robust ``soft_l1`` loss, four starting rotations).
+    reconstructed points (robust ``soft_l1`` loss, four starting rotations
+    from each of two starting shifts).
 
     Parameters
     ----------
@@ -240,18 +241,22 @@ def register_contour(points, contour):
         d_angle = np.einsum("nk,nk->n", gradient, back @ d_rot.T)
         return np.column_stack([d_angle, -gradient @ rot])
 
-    shift = points.mean(axis=0) - contour.mean(axis=0)
+    # Two starting shifts: none (a contour given in the object frame is
+    # nearly in place) and the centroids' difference (one given anywhere) —
+    # the latter misleads when the points cover only part of the outline.
+    shifts = (np.zeros(2), points.mean(axis=0) - contour.mean(axis=0))
     best = None
-    for start in np.radians([0.0, 45.0, 90.0, 135.0]):
-        fit = least_squares(
-            residuals,
-            np.array([start, *shift]),
-            jac=jacobian,
-            loss="soft_l1",
-            f_scale=0.2,
-        )
-        if best is None or fit.cost < best.cost:
-            best = fit
+    for shift in shifts:
+        for start in np.radians([0.0, 45.0, 90.0, 135.0]):
+            fit = least_squares(
+                residuals,
+                np.array([start, *shift]),
+                jac=jacobian,
+                loss="soft_l1",
+                f_scale=0.2,
+            )
+            if best is None or fit.cost < best.cost:
+                best = fit
     rot, _ = rotation(best.x[0])
     return contour @ rot + best.x[1:]
 

@@ -176,9 +176,14 @@ class ReplayRig(Source):
             from pdm2learn.hardware import Scanner, Turntable
 
             class _ReplayScanner(Scanner):
-                def scan(self, plan, start=0, angle=0.0):
-                    tape.cursor = start
-                    return super().scan(plan, start, angle)
+                def scan(self, plan, start=0, angle=0.0, indices=None):
+                    if indices is None:
+                        indices = range(start, self.n_shots(plan))
+                    # One shot at a time, so that the devices read the
+                    # recording at that shot (in-process: preparing is free).
+                    for index in indices:
+                        tape.cursor = int(index)
+                        yield from super().scan(plan, angle=angle, indices=[index])
 
             tape = _Tape(self.data, self.path)
             attrs = self.data.attrs
