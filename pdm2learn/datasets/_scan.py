@@ -220,6 +220,16 @@ class ScanWriter:
         self._checksummed = True
         self._file.swmr_mode = True
         self._file.flush()
+        self._keep_handles()
+
+    def _keep_handles(self):
+        # h5py looks datasets up by name and counts rows by walking the file:
+        # at one shot per call that was most of a scan's time, so the writer
+        # keeps its datasets and its row count.
+        f = self._file
+        self._datasets = {name: f[name] for name in self._written}
+        self._lost = f[LOST_FRAMES]
+        self._n = _n_rows(f)
 
     @property
     def _written(self):
@@ -281,6 +291,7 @@ class ScanWriter:
         for name in self._written:
             f[name].resize(n, axis=0)  # drop a row left half-written
         f.swmr_mode = True
+        self._keep_handles()
         return self
 
     def __enter__(self):
@@ -290,7 +301,7 @@ class ScanWriter:
         self.close()
 
     def __len__(self):
-        return _n_rows(self._file)
+        return self._n
 
     @property
     def fields(self):
@@ -319,11 +330,10 @@ class ScanWriter:
 
         Each row's checksum is written with it.
         """
-        f = self._file
-        n, m = len(self), len(f[LOST_FRAMES])
-        written = self._written
+        datasets, lost = self._datasets, self._lost
+        n, m = self._n, len(lost)
         try:
-            rows = {name: _as_field(arrays[name], f[name].dtype)
+            rows = {name: _as_field(arrays[name], datasets[name].dtype)
                     for name in self._fields}  # fmt: skip
             lengths = {name: len(v) for name, v in rows.items()}
             if len(set(lengths.values())) > 1:
@@ -333,20 +343,19 @@ class ScanWriter:
                 )
             if self._checksummed:
                 rows[CHECKSUM] = np.array(row_checksums(rows), dtype="u4")
-            for name in written:
-                ds = f[name]
+            for name, ds in datasets.items():
                 ds.resize(n + len(rows[name]), axis=0)
                 ds[n:] = rows[name]
             if len(lost_frames):
-                ds = f[LOST_FRAMES]
-                ds.resize(m + len(lost_frames), axis=0)
-                ds[m:] = lost_frames
+                lost.resize(m + len(lost_frames), axis=0)
+                lost[m:] = lost_frames
         except BaseException:
-            for name in written:
-                f[name].resize(n, axis=0)
-            f[LOST_FRAMES].resize(m, axis=0)
+            for ds in datasets.values():
+                ds.resize(n, axis=0)
+            lost.resize(m, axis=0)
             raise
-        f.flush()
+        self._n = n + next(iter(lengths.values()), 0)
+        self._file.flush()
 
     def close(self):
         """Flush and close the file and release the lock (idempotent)."""
