@@ -112,3 +112,30 @@ def test_file_commands_say_what_is_wrong(object_file, tmp_path, capsys, argv, me
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
     assert not (tmp_path / "rig.json").exists()
+
+
+def test_materials_from_a_scan_to_predictions(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["scan", "--source", "virtual", "--plan", "materials", "--records",
+                 "6", "-o", "materials.h5"]) == 0  # fmt: skip
+    assert main(["classify", "materials.h5", "--classifier", "boss", "--cv", "3",
+                 "-o", "materials.joblib", "--figure", "confusion.png"]) == 0  # fmt: skip
+    out = capsys.readouterr().out
+    accuracy = float(out.split("cross-validated accuracy ")[1].split()[0])
+    assert accuracy > 0.6  # five targets: chance is 0.2
+    assert (tmp_path / "confusion.png").stat().st_size > 0
+    assert main(["classify", "materials.h5", "--model", "materials.joblib",
+                 "-o", "predicted.csv"]) == 0  # fmt: skip
+    predicted = pd.read_csv(tmp_path / "predicted.csv")
+    assert len(predicted) == 30 and (predicted.predicted == predicted.label).mean() > 0.9
+
+
+@pytest.mark.slow
+def test_demo_writes_the_report(tmp_path, capsys):
+    folder = tmp_path / "report"
+    assert main(["demo", "--source", "virtual", "--records", "6",
+                 "--output-dir", str(folder)]) == 0  # fmt: skip
+    out = capsys.readouterr().out
+    assert "| contour (steel_bottle), OA |" in out  # the summary table, printed
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["materials"]["object_material"] == "steel"
