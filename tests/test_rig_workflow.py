@@ -119,7 +119,7 @@ def test_materials_from_a_scan_to_predictions(tmp_path, monkeypatch, capsys):
     assert main(["scan", "--source", "virtual", "--plan", "materials", "--records",
                  "6", "-o", "materials.h5"]) == 0  # fmt: skip
     assert main(["classify", "materials.h5", "--classifier", "boss", "--cv", "3",
-                 "-o", "materials.joblib", "--figure", "confusion.png"]) == 0  # fmt: skip
+                 "-o", "materials.joblib", "--figure", "confusion.png"]) == 0
     out = capsys.readouterr().out
     accuracy = float(out.split("cross-validated accuracy ")[1].split()[0])
     assert accuracy > 0.6  # five targets: chance is 0.2
@@ -127,7 +127,8 @@ def test_materials_from_a_scan_to_predictions(tmp_path, monkeypatch, capsys):
     assert main(["classify", "materials.h5", "--model", "materials.joblib",
                  "-o", "predicted.csv"]) == 0  # fmt: skip
     predicted = pd.read_csv(tmp_path / "predicted.csv")
-    assert len(predicted) == 30 and (predicted.predicted == predicted.label).mean() > 0.9
+    assert len(predicted) == 30
+    assert (predicted.predicted == predicted.label).mean() > 0.9
 
 
 @pytest.mark.slow
