@@ -140,3 +140,8 @@ def test_demo_writes_the_report(tmp_path, capsys):
     assert "| contour (steel_bottle), OA |" in out  # the summary table, printed
     summary = json.loads((folder / "summary.json").read_text())
     assert summary["materials"]["object_material"] == "steel"
+    assert summary["ranging"]["oa"]["max_dev_in_focus_mm"] < 0.1
+    assert summary["calibration"]["v_error_deg"] < 1.0
+    data = load_scan(folder / "scans" / "object.h5")
+    assert data.attrs["source"] == "virtual"
+    data.file.close()

@@ -3,7 +3,6 @@ rig, the registry."""
 
 import inspect
 import tomllib
-from importlib.metadata import EntryPoint
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +29,8 @@ def recorded(tmp_path):
 
 
 def test_builtin_sources_are_registered_like_plugins():
-    assert {"serial", "replay"} <= set(available("sources"))
+    assert {"serial", "emulated", "virtual", "replay"} <= set(available("sources"))
+    assert load("sources", "virtual") is VirtualRig
     assert load("sources", "serial") is SerialRig
     assert issubclass(load("sources", "replay"), Source)
     assert "hardware" in SerialRig.capabilities and "replay" in ReplayRig.capabilities
@@ -99,24 +99,6 @@ def test_the_virtual_rig_is_declared_as_a_builtin_source():
     rig = VirtualRig()
     assert (rig.stage_std, rig.theta_std, rig.temperature) == tuple(
         emulator[k].default for k in ("stage_std", "theta_std", "temperature"))
-
-
-@pytest.fixture
-def registered(monkeypatch):
-    """The ``virtual`` entry point, also where the installed metadata predates it."""
-    from pdm2learn.plugins import _registry
-
-    discover = _registry._discover
-
-    def with_virtual(group):
-        found = dict(discover(group))
-        if group == "pdm2learn.sources":
-            found.setdefault("virtual", EntryPoint(
-                "virtual", "pdm2learn.sources:VirtualRig", group))  # fmt: skip
-        return found
-
-    monkeypatch.setattr(_registry, "_discover", with_virtual)
-    assert load("sources", "virtual") is VirtualRig
 
 
 def test_virtual_rig_records_the_shot_table_and_the_scene(tmp_path):
@@ -221,17 +203,3 @@ def test_virtual_rig_errors_say_what_to_do(tmp_path):
     outside = ScanPlan.rotary([0.0], [20.0], x=500.0, y=100.0)
     with VirtualRig() as rig, pytest.raises(ValueError, match="outside the stage's"):
         rig.acquire(outside, tmp_path / "far.h5")
-
-
-@pytest.mark.slow
-def test_run_job_on_the_virtual_rig(tmp_path, registered):
-    from pdm2learn.workflow import run_job
-
-    summary = run_job(tmp_path / "job", source="virtual", records=6, log=lambda _: None)
-    assert summary["ranging"]["oa"]["max_dev_in_focus_mm"] < 0.1
-    assert summary["calibration"]["v_error_deg"] < 1.0
-    assert summary["materials"]["object_material"] == "steel"
-    assert (tmp_path / "job" / "summary.json").is_file()
-    data = load_scan(tmp_path / "job" / "scans" / "object.h5")
-    assert data.attrs["source"] == "virtual"
-    data.file.close()
