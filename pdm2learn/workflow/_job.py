@@ -62,7 +62,8 @@ def run_job(folder, *, source="emulated", object="steel_bottle", records=20,
         ``models/`` (the ranging and the classifier), ``rig.json``,
         ``object.csv`` (the contour points), the figures ``ranging.png``,
         ``contours.png``, ``materials.png``, ``summary.md`` and
-        ``summary.json`` (our figures beside the paper's).
+        ``summary.json`` (our figures beside the paper's). The files of an
+        earlier run in the folder are replaced.
     source : str, default="emulated"
         A source plugin that renders scenes (its ``capabilities`` hold
         ``"scene"``), e.g. ``"emulated"`` (the rig's emulator, through the
