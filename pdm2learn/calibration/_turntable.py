@@ -35,6 +35,7 @@ _MIN_HALF_SINE = 1e-3  # |sin(Δθ/2)| below this a pair carries no rotation
 _NEAR_HALF_TURN = 0.02  # |cos(Δθ/2)| below this a pair is a half turn
 _LINE_SPREAD = 0.2  # singular-value ratio above which edge points are no line
 _PARALLEL = np.deg2rad(5.0)  # filament this close to the axis: θ = π ambiguity
+_MIN_AXIS_ANGLE = np.deg2rad(5.0)  # filament this close to ⟂ axis: no sense
 
 
 class TurntableCalibrator(TransformerMixin, BaseEstimator):
@@ -206,8 +207,13 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
         edges = _edge_rows(points)
         v = linear_beam_direction(tips)
         frames = _edge_frames(edges, v, radius, prior)
-        candidates, pairs = _linear_axis(frames)
-        n, center = _best_axis(frames, pairs, candidates, prior, center_z)
+        n, center, pairs = _linear_turntable(frames, prior, center_z)
+        axis = n if n @ prior >= 0 else -n
+        if any((f.direction @ axis) * (f.direction @ prior) < 0 for f in frames):
+            # The prior sat on the wrong side of a line nearly ⟂ the axis:
+            # orient the lines by the estimated axis and solve again.
+            frames = _edge_frames(edges, v, radius, axis)
+            n, center, pairs = _linear_turntable(frames, prior, center_z)
         self.linear_ = {"v": v, "n": n, "center": center}
         self.ambiguous_, self.alternative_ = _half_turn_alternative(frames, pairs, n)
         self.tip_ = observed(tips, v).mean(axis=0)
@@ -299,9 +305,9 @@ def _viewing_offset(v, direction, radius):
     return radius * unit(across)
 
 
-def _edge_frames(edges, v, radius, prior):
+def _edge_frames(edges, v, radius, axis):
+    """Radius-corrected edge lines, each oriented along ``axis`` (see the rule)."""
     frames = []
-    reference = None
     for frame, table in edges.groupby("frame", sort=True):
         theta = table["theta"].to_numpy(float)
         if np.ptp(theta) > 1e-9:
@@ -324,13 +330,29 @@ def _edge_frames(edges, v, radius, prior):
                 "rows at several heights along the filament."
             )
         direction = fit_line(xyz)[0]
-        if reference is None:
-            sign = np.sign(direction @ prior) or 1.0
-            reference = sign * direction
-        direction = direction if direction @ reference >= 0 else -direction
+        if abs(direction @ axis) < np.sin(_MIN_AXIS_ANGLE):
+            raise ValueError(
+                f"Edge frame {frame}'s filament is within "
+                f"{np.degrees(_MIN_AXIS_ANGLE):g}° of perpendicular to the turntable "
+                "axis, so the sense of its line cannot be told from its component "
+                "along the axis; tilt the filament toward the axis (up to 80° from "
+                "it is safe) or give a closer axis_prior."
+            )
+        # A rotation about n keeps a direction's component along n, so every
+        # frame's line has the same sense as the others when its component
+        # along the axis is positive (agreeing with the first frame fails once
+        # the filament is tilted more than 45° from the axis).
+        direction = direction if direction @ axis >= 0 else -direction
         xyz = xyz + _viewing_offset(v, direction, radius)
         frames.append(_Frame(frame, theta[0], table, xyz, direction, xyz.mean(axis=0)))
     return frames
+
+
+def _linear_turntable(frames, prior, center_z):
+    """The linear ``n`` (eq. 10) and ``X_R`` (eq. 11) and the frame pairs used."""
+    candidates, pairs = _linear_axis(frames)
+    n, center = _best_axis(frames, pairs, candidates, prior, center_z)
+    return n, center, pairs
 
 
 def _pairs(frames):
