@@ -2,11 +2,13 @@
 
 from pdm2learn.calibration._beam import BeamCalibrator
 from pdm2learn.calibration._center_points import center_points, raw_points
+from pdm2learn.calibration._fit_check import CalibrationFitWarning
 from pdm2learn.calibration._io import load_calibration, save_calibration
 from pdm2learn.calibration._turntable import TurntableCalibrator
 
 __all__ = [
     "BeamCalibrator",
+    "CalibrationFitWarning",
     "TurntableCalibrator",
     "center_points",
     "load_calibration",

@@ -3,13 +3,19 @@
 import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
-from sklearn.base import BaseEstimator, TransformerMixin
+from sklearn.base import BaseEstimator, TransformerMixin, clone
 from sklearn.utils.validation import check_is_fitted
 
 from pdm2learn.calibration._beam import (
     linear_beam_direction,
     tip_rows,
     whitening,
+)
+from pdm2learn.calibration._fit_check import (
+    CHECK_FIT,
+    check_fit,
+    chi2_test,
+    residual_table,
 )
 from pdm2learn.calibration._geometry import (
     cross_matrix,
@@ -110,6 +116,12 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
     theta_std : float, default=8.73e-4
         Standard deviation in rad of a turntable reading (0.05°), where the
         table has no ``var_theta`` column (rad²).
+    check_fit : {"warn", "raise", "off"}, default="warn"
+        What to do when the joint fit's χ² test fails (p-value below 1e-3:
+        the noise model does not explain the residuals): issue a
+        :class:`CalibrationFitWarning` or raise a ``ValueError``, each naming
+        the frame that carries the misfit and what to scan again; ``"off"``
+        skips the test (the attributes are still set).
 
     Attributes
     ----------
@@ -134,6 +146,19 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
         That second solution (``"n"``, ``"center"``) when ``ambiguous_``.
     cost_ : float or None
         Half the sum of squared whitened residuals of the joint fit.
+    chi2_ : float or None
+        Sum of squared whitened residuals of the joint fit (``2 cost_``);
+        ``None`` if ``refine=False``.
+    dof_ : int or None
+        Its degrees of freedom: residuals minus free parameters (the rank of
+        the fit's Jacobian).
+    p_value_ : float or None
+        Upper-tail probability of ``chi2_`` under χ²(``dof_``): small when the
+        noise model does not explain the data.
+    residuals_ : pandas.DataFrame or None
+        One row per tip point, edge point and edge-frame reading: ``frame``,
+        ``kind`` (``"tip"``, ``"edge"``, ``"theta"``), ``row`` (the table's
+        ``row``, if any), ``residual`` (whitened norm) and ``dof`` (3, 2, 1).
     n_edge_frames_ : int
         Number of edge frames used.
 
@@ -157,6 +182,7 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
         stage_std=0.01,
         depth_std=0.015,
         theta_std=THETA_STD,
+        check_fit="warn",
     ):
         self.refine = refine
         self.filament_radius = filament_radius
@@ -165,6 +191,7 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
         self.stage_std = stage_std
         self.depth_std = depth_std
         self.theta_std = theta_std
+        self.check_fit = check_fit
 
     def fit(self, points, y=None):
         """Calibrate ``v``, ``n`` and ``X_R`` from a centre-point table.
@@ -191,6 +218,11 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
             check_positive(name, getattr(self, name))
             for name in ("stage_std", "depth_std", "theta_std")
         ]
+        if not isinstance(self.check_fit, str) or self.check_fit not in CHECK_FIT:
+            raise ValueError(
+                f"check_fit must be one of {', '.join(CHECK_FIT)}, got "
+                f"{self.check_fit!r}."
+            )
         prior = np.asarray(self.axis_prior, dtype=float)
         if prior.shape != (3,) or not np.linalg.norm(prior) > 0:
             raise ValueError("axis_prior must be a non-zero 3-vector.")
@@ -221,14 +253,34 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
             [f.theta for f in frames], index=[f.frame for f in frames], name="theta"
         )
         self.covariance_ = self.cost_ = None
+        self.chi2_ = self.dof_ = self.p_value_ = self.residuals_ = None
         if self.refine:
             fit = _JointFit(tips, edges, frames, v, n, center, radius, stds)
             v, n, center = fit.solve()
             self.tip_, self.covariance_, self.cost_ = fit.tip, fit.covariance, fit.cost
             self.theta_ = pd.Series(fit.theta, index=self.theta_.index, name="theta")
+            # Free parameters: the rank of the Jacobian (every parameter of
+            # eq. 12 unless the design leaves one unobservable).
+            n_free = np.linalg.matrix_rank(fit.result.jac)
+            self.chi2_, self.dof_, self.p_value_ = chi2_test(fit.result.fun, n_free)
+            self.residuals_ = residual_table(tips, frames, fit.result.fun)
+            check_fit(
+                self.check_fit, self.chi2_, self.dof_, self.p_value_,
+                self.residuals_, self.ambiguous_,
+                lambda frame: self._refit_without(points, frame),
+            )  # fmt: skip
         self.v_, self.n_, self.center_ = v, n, center
         self.n_edge_frames_ = len(frames)
         return self
+
+    def _refit_without(self, points, frame):
+        """``(chi2, dof)`` of the joint fit without ``frame``, or ``None``."""
+        rest = points[points["frame"] != frame]
+        try:
+            fit = clone(self).set_params(check_fit="off").fit(rest)
+        except ValueError:  # too few frames of that kind remain
+            return None
+        return fit.chi2_, fit.dof_
 
     def transform(self, points):
         """Points in the turntable (object) frame.
@@ -549,6 +601,7 @@ class _JointFit:
         fit = least_squares(self.residuals, start, method="lm")
         v, n, center, tip, _, _, theta = self._unpack(fit.x)
         self.tip, self.theta, self.cost = tip, theta, float(fit.cost)
+        self.result = fit
         cov_p = np.linalg.pinv(fit.jac.T @ fit.jac)[:6, :6]
         g = np.zeros((9, 6))
         g[0:3, 0:2] = _sphere_jacobian(self.v0 + self.ev @ fit.x[0:2], self.ev)
