@@ -5,6 +5,7 @@ hidden ``v``, ``n`` and ``X_R`` (``data.truth``), compared with the estimates.
 """
 
 import pickle
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -14,6 +15,7 @@ from sklearn.utils import estimator_checks as checks
 
 from pdm2learn.calibration import (
     BeamCalibrator,
+    CalibrationFitWarning,
     TurntableCalibrator,
     center_points,
     raw_points,
@@ -148,6 +150,105 @@ def test_sense_of_rotation_against_the_prior():
         assert perpendicular_error(cal.center_, rig.truth) < 0.05
 
 
+FRAME_SETS = {
+    "half turn": (0.0, np.pi),
+    "quarter and half": (0.0, np.pi / 2, np.pi),
+    "thirds": (0.0, 2 * np.pi / 3, 4 * np.pi / 3),
+}
+
+
+@pytest.mark.parametrize("tilt", [0, 20, 40, 50, 60, 80])
+@pytest.mark.parametrize("angles", FRAME_SETS.values(), ids=FRAME_SETS.keys())
+def test_edge_lines_oriented_for_any_tilt(tilt, angles):
+    # Regression: each edge line was oriented like the first frame's, which
+    # is the wrong sense past 45° of tilt for frames far apart in angle (50°,
+    # {0, π/2, π}: n 84° and X_R 64 mm off; {0, π}: "axis nearly horizontal").
+    rig = CalibrationRig(edge_tilt=np.radians(tilt))
+    results = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CalibrationFitWarning)
+        for seed in range(5):
+            points = rig.centers(angles=angles, random_state=seed)
+            cal = TurntableCalibrator().fit(points)
+            results.append(errors(cal.v_, cal.n_, cal.center_, rig.truth))
+    v, n, c = np.median(results, axis=0)
+    # Paper design, untilted: 0.13°, 0.09°, 0.02 mm. With half turns only, a
+    # filament near ⟂ the axis gives nearly antiparallel lines whose bisector
+    # (length 2 cos tilt) carries n: at 80° n 0.16°, X_R 0.07 mm (20 seeds).
+    far = tilt == 80 and len(angles) == 2
+    assert v < 0.2
+    assert n < (0.35 if far else 0.2)
+    assert c < (0.15 if far else 0.05)
+
+
+def test_filament_near_perpendicular_to_the_axis_is_refused():
+    points = CalibrationRig(edge_tilt=np.radians(87)).centers(random_state=0)
+    with pytest.raises(ValueError, match="perpendicular to the turntable axis"):
+        TurntableCalibrator().fit(points)
+
+
+def test_chi2_follows_the_noise_model():
+    chi2 = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CalibrationFitWarning)
+        for seed in range(30):
+            data = make_calibration(mode="centers", random_state=seed)
+            cal = TurntableCalibrator().fit(data.points)
+            chi2.append(cal.chi2_)
+    # 4 tips × 3 + 14 edge points × 2 + 2 readings, minus v, n, X_R (6), X_C
+    # (3), the filament line (4) and 2 true angles.
+    assert cal.dof_ == 42 - 15
+    assert cal.chi2_ == pytest.approx(2 * cal.cost_)
+    assert np.mean(chi2) == pytest.approx(27, rel=0.15)
+    res = cal.residuals_
+    assert res["kind"].value_counts().to_dict() == {"edge": 14, "tip": 4, "theta": 2}
+    assert (res["residual"] ** 2).sum() == pytest.approx(cal.chi2_)
+    assert 0 < cal.p_value_ < 1
+    assert TurntableCalibrator(refine=False).fit(data.points).p_value_ is None
+
+
+def corrupted(kind, angles):
+    points = CalibrationRig().centers(angles=angles, random_state=0)
+    if kind == "edge":  # the raster caught another edge 1 mm away
+        points.loc[points["frame"] == 5, "sx"] += 1.0
+    else:  # tip frame 1 recorded at frame 0's stage position
+        stage = ["sx", "sy", "sz"]
+        points.loc[points["frame"] == 1, stage] = points.loc[
+            points["frame"] == 0, stage
+        ].to_numpy()
+    return points
+
+
+QUARTERS = (0.0, np.pi / 2, np.pi, 3 * np.pi / 2)
+
+
+@pytest.mark.parametrize("kind, number", [("edge", 5), ("tip", 1)])
+def test_misfit_warns_naming_the_frame(kind, number):
+    points = corrupted(kind, QUARTERS)
+    frame = f"{kind} frame {number}"
+    with pytest.warns(CalibrationFitWarning, match=f"Without {frame} the others fit"):
+        cal = TurntableCalibrator().fit(points)
+    assert cal.p_value_ < 1e-20
+    # The fit spreads a bad frame over the others (the largest residual of a
+    # shifted edge frame sits on another frame's reading), so the warning
+    # locates it by refitting without each frame.
+    assert cal.residuals_["residual"].max() > 10
+    with pytest.raises(ValueError, match=f"scan {frame} again"):
+        TurntableCalibrator(check_fit="raise").fit(points)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CalibrationFitWarning)
+        TurntableCalibrator(check_fit="off").fit(points)
+
+
+def test_misfit_among_three_edge_frames_cannot_be_located():
+    # Any two edge frames fit exactly, so each of three is a suspect.
+    points = corrupted("edge", (0.0, np.pi / 2, np.pi))
+    with pytest.warns(CalibrationFitWarning, match="frames 4, 5, 6 the others fit"):
+        TurntableCalibrator().fit(points)
+    with pytest.raises(ValueError, match="check_fit must be one of warn"):
+        TurntableCalibrator(check_fit=True).fit(points)
+
+
 def test_joint_fit_of_ten_thousand_points():
     # Its speed (< 1 s) is measured by benchmarks/bench_calibration.py.
     rig = CalibrationRig()
@@ -214,7 +315,9 @@ def test_waveforms_end_to_end():
     assert (points["kind"] == "edge").sum() == 14
     counts = points.groupby("kind")["n_points"].sum()
     assert 50 <= counts["tip"] <= 120 and 50 <= counts["edge"] <= 120
-    cal = TurntableCalibrator().fit(points)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CalibrationFitWarning)
+        cal = TurntableCalibrator().fit(points)
     v, n, c = errors(cal.v_, cal.n_, cal.center_, data.truth)
     assert v < 0.3 and n < 0.3 and c < 0.05
 
