@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from sklearn.base import clone
+from sklearn.exceptions import NotFittedError
 from sklearn.utils import estimator_checks as checks
 
 from pdm2learn.calibration import (
@@ -75,6 +76,40 @@ def test_reported_covariance_matches_spread(monte_carlo):
     empirical = np.append(empirical, np.sqrt(np.mean(joint[:, 2] ** 2)))
     reported = np.sqrt(predicted.mean(axis=0))
     np.testing.assert_allclose(reported, empirical, rtol=0.3)
+
+
+def test_axis_std_matches_the_spread_of_the_axis_along_the_beam():
+    # 100 runs: the calibrated axis's crossing with z = height, minus the true
+    # one, along the horizontal beam; its RMS is what axis_std predicts (the
+    # edge rows are 2–8 mm up, so at 100 mm the n error dominates).
+    heights = np.array([5.0, 40.0, 100.0])
+
+    def crossings(n, center):
+        return center + np.outer((heights - center[2]) / n[2], n)
+
+    offsets, predicted = [], []
+    for seed in range(100, 200):
+        data = make_calibration(mode="centers", random_state=seed)
+        cal = TurntableCalibrator().fit(data.points)
+        truth = data.truth
+        beam = np.array([truth["v"][0], truth["v"][1], 0.0])
+        beam /= np.linalg.norm(beam)
+        error = crossings(cal.n_, cal.center_) - crossings(truth["n"], truth["center"])
+        offsets.append(error @ beam)
+        predicted.append([cal.axis_std(h) for h in heights])
+    empirical = np.sqrt(np.mean(np.square(offsets), axis=0))
+    reported = np.sqrt(np.mean(np.square(predicted), axis=0))
+    assert empirical[2] > 10 * empirical[0]  # the lever arm
+    np.testing.assert_allclose(reported, empirical, rtol=0.2)
+
+
+def test_axis_std_needs_the_covariance():
+    data = make_calibration(mode="centers", random_state=0)
+    with pytest.raises(NotFittedError):
+        TurntableCalibrator().axis_std(50.0)
+    with pytest.raises(ValueError, match=r"covariance_, which is None: fit with "
+                       r"TurntableCalibrator\(refine=True\)"):  # fmt: skip
+        TurntableCalibrator(refine=False).fit(data.points).axis_std(50.0)
 
 
 def test_joint_fit_uses_the_weights():

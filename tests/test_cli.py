@@ -180,6 +180,9 @@ def test_reconstruct_exports_the_points(tmp_path, capsys):
     us = next(line for line in out.splitlines() if line.startswith("  US:"))
     n_points, error = int(us.split()[1]), float(us.split()[4])  # "N points, error E"
     assert n_points == 120 and error < 0.1  # mm, the apple's contour
+    axis = next(line for line in out.splitlines() if "calibrated axis" in line)
+    axis_std = float(axis.split("± ")[1].split()[0])  # mm, 1σ at the apple's height
+    assert 0.0 < axis_std < 0.25 and error <= 0.03 + 2 * axis_std
     assert f"points: {path}" in out
     assert len(path.read_text().splitlines()) > n_points
 

@@ -7,8 +7,17 @@ import numpy as np
 import pandas as pd
 import pytest
 from sklearn.base import clone
+from sklearn.exceptions import NotFittedError
+from sklearn.frozen import FrozenEstimator
+from sklearn.model_selection import GridSearchCV, KFold, cross_validate
 
-from pdm2learn.calibration import TurntableCalibrator, center_points, raw_points
+from pdm2learn.calibration import (
+    TurntableCalibrator,
+    center_points,
+    load_calibration,
+    raw_points,
+    save_calibration,
+)
 from pdm2learn.datasets import make_calibration, make_object_scan, make_ranging
 from pdm2learn.pipeline import make_ranging_pipeline
 from pdm2learn.reconstruction import Reconstructor, contour_error, register_contour
@@ -154,3 +163,75 @@ def test_registration_from_points_on_part_of_the_outline():
     points = np.vstack([long_face, short_face]) + 0.02 * rng.standard_normal((7, 2))
     error = contour_error(points, box)
     assert error.mean() < 0.05 and error.max() < 0.1  # mm
+
+
+def contour_scorer(contour):
+    """Model-selection score: minus the mean contour error (mm) of the points."""
+
+    def score(reconstructor, shots, y=None):
+        points = reconstructor.transform(shots)
+        return -contour_error(points[["x", "y"]].to_numpy(), contour).mean()
+
+    return score
+
+
+def test_clone_keeps_a_fitted_calibration(chain):
+    _, shots, reconstructor, points = reconstruct(chain, "aluminium_block")
+    calibrator = reconstructor.calibrator
+    cloned = clone(reconstructor)
+    assert cloned.calibrator is calibrator and not hasattr(cloned, "modalities_")
+    pd.testing.assert_frame_equal(cloned.fit(shots).transform(shots), points)
+    restored = pickle.loads(pickle.dumps(cloned))
+    pd.testing.assert_frame_equal(clone(restored).fit(shots).transform(shots), points)
+    # sklearn's own wrapper for a fitted estimator gives the same points.
+    frozen = clone(Reconstructor(FrozenEstimator(calibrator))).fit(shots)
+    pd.testing.assert_frame_equal(frozen.transform(shots), points)
+    # An unfitted calibrator is cloned as usual, and still refused at fit.
+    unfitted = TurntableCalibrator(center_z=2.0)
+    cloned = clone(Reconstructor(unfitted))
+    assert cloned.calibrator is not unfitted
+    assert cloned.calibrator.get_params() == unfitted.get_params()
+    with pytest.raises(NotFittedError):
+        cloned.fit(shots)
+
+
+def test_calibrator_parameters_cannot_be_set_through_the_reconstructor(chain):
+    calibrator = chain[1]
+    with pytest.raises(ValueError, match="does not refit its calibrator, so "
+                       "calibrator__center_z would not change"):  # fmt: skip
+        Reconstructor(calibrator).set_params(calibrator__center_z=5.0)
+    assert calibrator.center_z == 0.0
+    other = TurntableCalibrator()
+    assert Reconstructor(calibrator).set_params(calibrator=other).calibrator is other
+
+
+def test_cross_validate_and_grid_search_over_modalities(chain):
+    scan, shots, _, points = reconstruct(chain, "aluminium_block")
+    score = contour_scorer(scan.contour)
+    folds = KFold(4, shuffle=True, random_state=0)
+    result = cross_validate(Reconstructor(chain[1]), shots, scoring=score, cv=folds)
+    # Each fold's points lie within the block's full-scan error (≤ 0.075 mm).
+    assert np.all((result["test_score"] < 0) & (result["test_score"] > -0.075))
+    grid = {"modalities": [("oa",), ("us",), ("oa", "us")]}
+    search = GridSearchCV(Reconstructor(chain[1]), grid, scoring=score, cv=folds)
+    search.fit(shots)
+    means = search.cv_results_["mean_test_score"]
+    assert search.best_params_["modalities"] == grid["modalities"][np.argmax(means)]
+    for modalities, mean in zip(grid["modalities"], means, strict=True):
+        xy = points.loc[points.modality.isin(modalities), ["x", "y"]].to_numpy()
+        full = contour_error(xy, scan.contour).mean()
+        assert abs(-mean - full) < 0.01, modalities
+    best = search.best_estimator_
+    assert best.calibrator is chain[1]
+    assert set(best.transform(shots)["modality"]) == set(best.modalities)
+
+
+def test_calibration_loaded_from_rig_json_survives_clone(chain, tmp_path):
+    _, shots, _, points = reconstruct(chain, "aluminium_block")
+    loaded = load_calibration(save_calibration(chain[1], tmp_path / "rig.json"))
+    cloned = clone(Reconstructor(loaded))
+    assert cloned.calibrator is loaded
+    again = cloned.fit(shots).transform(shots)
+    pd.testing.assert_frame_equal(again, points, check_exact=False, atol=1e-9)
+    restored = pickle.loads(pickle.dumps(cloned))
+    pd.testing.assert_frame_equal(restored.transform(shots), again)

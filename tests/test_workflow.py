@@ -58,6 +58,12 @@ def test_contours_of_a_virtual_object_scan(ranging, calibrated):
     assert (result.errors["n_points"] == 60).all()
     radius = np.hypot(result.points.x, result.points.y)
     assert abs(np.median(radius) - 35.0) < 0.5  # the bottle's radius, about the axis
+    # The calibration's share at the bottle's height (≈ 95 mm, far above the
+    # edge rows) bounds the steady error (docs/calibration.md).
+    height = result.shots["sz"].mean()
+    assert result.axis_std == calibrated[1].calibrator.axis_std(height)
+    assert 0.0 < result.axis_std < 0.25
+    assert (result.errors["mean"] <= 0.03 + 2 * result.axis_std).all()
     assert {"d_oa", "d_us", "d"} <= set(result.shots.columns)
 
 

@@ -272,6 +272,42 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
         tags.input_tags.two_d_array = False
         return tags
 
+    def axis_std(self, height):
+        """Standard deviation of the calibrated axis position at a stage height.
+
+        The turntable axis is measured where the filament was scanned and
+        extrapolated along ``n_`` to other heights, so its position error
+        grows with the height difference times the error of ``n_``. This is
+        the standard deviation of the axis's crossing with the plane
+        ``z = height`` along the horizontal beam direction, propagated from
+        ``covariance_``; a centre error along the beam shows as a radial
+        bias of the reconstructed contour, so it is the calibration's share
+        of a reconstruction's error at that height.
+
+        Parameters
+        ----------
+        height : float
+            Stage ``z`` in mm.
+
+        Returns
+        -------
+        std : float
+            In mm.
+        """
+        check_is_fitted(self)
+        if self.covariance_ is None:
+            raise ValueError(
+                "axis_std needs the joint fit's covariance_, which is None: "
+                "fit with TurntableCalibrator(refine=True)."
+            )
+        n, center = self.n_, self.center_
+        lever = (float(height) - center[2]) / n[2]
+        d_axis_d_n = lever * (np.eye(3) - np.outer(n, [0.0, 0.0, 1.0]) / n[2])
+        jacobian = np.hstack([d_axis_d_n, np.eye(3)])
+        cov = jacobian @ self.covariance_[3:9, 3:9] @ jacobian.T
+        beam = unit(np.array([self.v_[0], self.v_[1], 0.0]))
+        return float(np.sqrt(beam @ cov @ beam))
+
 
 class _Frame:
     """One edge frame: its points, reading and radius-corrected line."""

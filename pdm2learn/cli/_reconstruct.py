@@ -10,10 +10,13 @@ from pdm2learn.cli._names import OBJECT_NAMES
 __all__ = ["add_parsers"]
 
 
-def _print_errors(errors):
-    for m, row in errors.iterrows():
+def _print_errors(result):
+    for m, row in result.errors.iterrows():
         print(f"  {m.upper()}: {int(row['n_points'])} points, error {row['mean']:.3f} "
               f"± {row['std']:.3f} mm against the true contour")  # fmt: skip
+    if result.axis_std is not None:
+        print(f"  calibrated axis at the scan height: ± {result.axis_std:.3f} mm (1σ, "
+              "the calibration's share of the error)")  # fmt: skip
 
 
 def _virtual(args):
@@ -24,8 +27,7 @@ def _virtual(args):
     result = reconstruct_object(
         args.object, ranging, run.calibrator, fs=args.fs, random_state=args.seed + 2
     )
-    _print_errors(result.errors)
-    print(f"  calibrated axis at the scan height: ± {result.axis_std:.3f} mm (1σ)")
+    _print_errors(result)
     if args.output:
         path = Reconstructor(run.calibrator).export(result.points, args.output)
         print(f"points: {path}")
@@ -58,7 +60,7 @@ def _reconstruct(args):
     counts = result.points["modality"].value_counts()
     print(f"{len(result.shots)} object shots of {args.scan}: "
           + ", ".join(f"{m.upper()} {counts.get(m, 0)} points" for m in ("oa", "us")))
-    _print_errors(result.errors)
+    _print_errors(result)
     path = result.reconstructor.export(result.points, output)
     figure = Path(args.figure) if args.figure else output.with_suffix(".png")
     fig = plot_contour(result, title=Path(args.scan).stem)

@@ -10,7 +10,6 @@ from pdm2learn.workflow import reconstruct
 
 __all__ = [
     "HOUSEHOLD_OBJECTS",
-    "axis_std",
     "plot_household_objects",
     "reconstruct_object",
 ]
@@ -23,37 +22,6 @@ HOUSEHOLD_OBJECTS = (
     "apple",
     "black_foam",
 )
-
-def axis_std(calibrator, height):
-    """Standard deviation of the calibrated axis position at a stage height.
-
-    The turntable axis is measured where the filament was scanned and
-    extrapolated along ``n_`` to other heights, so its position error grows
-    with the height difference times the error of ``n_``. This is the error of
-    the axis's crossing with the plane ``z = height`` along the horizontal beam
-    direction, from the calibrator's covariance; a centre error along the beam
-    shows as a radial bias of the reconstructed contour.
-
-    Parameters
-    ----------
-    calibrator : TurntableCalibrator
-        Fitted with ``refine=True``.
-    height : float
-        Stage ``z`` in mm.
-
-    Returns
-    -------
-    std : float
-        In mm.
-    """
-    n, center = calibrator.n_, calibrator.center_
-    lever = (height - center[2]) / n[2]
-    d_axis_d_n = lever * (np.eye(3) - np.outer(n, [0.0, 0.0, 1.0]) / n[2])
-    jacobian = np.hstack([d_axis_d_n, np.eye(3)])
-    cov = jacobian @ calibrator.covariance_[3:9, 3:9] @ jacobian.T
-    beam = np.array([calibrator.v_[0], calibrator.v_[1], 0.0])
-    beam /= np.linalg.norm(beam)
-    return float(np.sqrt(beam @ cov @ beam))
 
 
 def reconstruct_object(
@@ -96,8 +64,9 @@ def reconstruct_object(
     result : Bunch
         ``points`` (:meth:`Reconstructor.transform` output plus ``error``, mm),
         ``errors`` (one row per responding modality: ``n_points``, ``mean``,
-        ``std``, ``max`` in mm), ``axis_std`` (mm, :func:`axis_std` at the
-        scan height: the calibration's share of the error), ``contour`` (the
+        ``std``, ``max`` in mm), ``axis_std`` (mm,
+        :meth:`TurntableCalibrator.axis_std` at the scan height: the
+        calibration's share of the error), ``contour`` (the
         caliper cross-section, mm), ``shots`` (with ``d_oa``, ``d_us``),
         ``calibrator``, ``ranging``, ``name`` and ``DESCR``.
     """
@@ -112,7 +81,7 @@ def reconstruct_object(
     return Bunch(
         points=result.points,
         errors=result.errors,
-        axis_std=axis_std(calibrator, result.shots["sz"].mean()),
+        axis_std=result.axis_std,
         contour=scan.contour,
         shots=result.shots,
         calibrator=calibrator,

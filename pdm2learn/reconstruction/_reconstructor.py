@@ -6,6 +6,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 from sklearn.base import BaseEstimator
+from sklearn.exceptions import NotFittedError
 from sklearn.utils.validation import check_is_fitted
 
 __all__ = ["Reconstructor", "contour_error", "register_contour"]
@@ -21,10 +22,19 @@ class Reconstructor(BaseEstimator):
     turntable axis) to the object frame. A shot where a modality did not
     respond (``NaN`` distance) is dropped from that modality, never guessed.
 
+    A fitted calibrator is the rig's measurement, not a hyper-parameter:
+    ``fit`` never refits it, and :func:`sklearn.base.clone` keeps it (the
+    same object, as :class:`sklearn.frozen.FrozenEstimator` does) instead of
+    returning an unfitted copy, so a reconstruction can sit in
+    ``cross_validate`` or ``GridSearchCV``. For the same reason its
+    parameters cannot be set through ``calibrator__<name>``; refit a
+    calibrator and pass it as ``calibrator`` (which a grid may choose).
+
     Parameters
     ----------
     calibrator : TurntableCalibrator
-        A fitted calibrator (anything with ``transform(table) → x, y, z``).
+        A fitted calibrator (anything with ``transform(table) → x, y, z``),
+        e.g. ``load_calibration("rig.json")``.
     modalities : tuple of str, default=("oa", "us")
         Modalities to reconstruct; their distances are the columns ``d_<m>``.
 
@@ -155,6 +165,34 @@ class Reconstructor(BaseEstimator):
         tags = super().__sklearn_tags__()
         tags.input_tags.two_d_array = False
         return tags
+
+    def __sklearn_clone__(self):
+        cloned = super().__sklearn_clone__()
+        if _is_fitted(self.calibrator):
+            cloned.calibrator = self.calibrator
+        return cloned
+
+    def set_params(self, **params):
+        """Set the parameters; a calibrator's own are refused (see the class)."""
+        nested = sorted(key for key in params if key.startswith("calibrator__"))
+        if nested:
+            raise ValueError(
+                f"Reconstructor does not refit its calibrator, so {', '.join(nested)} "
+                "would not change the calibration: fit a TurntableCalibrator with "
+                "those parameters and pass it as calibrator=."
+            )
+        return super().set_params(**params)
+
+
+def _is_fitted(estimator):
+    """Whether ``estimator`` is a fitted estimator (False for anything else)."""
+    if isinstance(estimator, type) or not hasattr(estimator, "fit"):
+        return False
+    try:
+        check_is_fitted(estimator)
+    except NotFittedError:
+        return False
+    return True
 
 
 def _polygon_offset(points, contour):

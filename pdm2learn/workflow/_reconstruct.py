@@ -37,8 +37,11 @@ def reconstruct(scan, ranging, calibrator, contour=None):
         registration, ``NaN`` without one), ``contours`` (``{(modality,
         slice): (n, 3) array}``), ``contour`` (the true cross-section or
         None), ``errors`` (per responding modality: ``n_points``, ``mean``,
-        ``std``, ``max`` of ``error`` in mm; empty without a true contour) and
-        ``reconstructor``.
+        ``std``, ``max`` of ``error`` in mm; empty without a true contour),
+        ``axis_std`` (mm: :meth:`TurntableCalibrator.axis_std` at the mean
+        scan height, the calibration's share of the error — a steady radial
+        bias of about that size; ``None`` when the calibrator has no
+        ``covariance_``, e.g. ``refine=False``) and ``reconstructor``.
     """
     scan = as_scan(scan)
     check_same_rate(scan, ranging, "ranging pipeline")
@@ -65,6 +68,7 @@ def reconstruct(scan, ranging, calibrator, contour=None):
         contours=reconstructor.contours(points),
         contour=truth,
         errors=pd.DataFrame(errors, columns=columns).set_index("modality"),
+        axis_std=_axis_std(calibrator, shots["sz"].mean()),
         reconstructor=reconstructor,
     )
 
@@ -77,3 +81,10 @@ def _true_contour(scan):
     if scan.get("contour") is not None:
         return np.asarray(scan["contour"], dtype=float)
     return None
+
+
+def _axis_std(calibrator, height):
+    """The calibrated axis's σ at ``height`` (mm), or None without a covariance."""
+    if getattr(calibrator, "covariance_", None) is None:
+        return None
+    return calibrator.axis_std(height)
