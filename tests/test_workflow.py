@@ -75,6 +75,8 @@ def test_calibration_file_round_trip(calibrated, tmp_path):
         assert len(record[key]) == 3
     assert np.asarray(record["covariance"]).shape == (9, 9)
     assert record["gauge"]["center_z"] == 0.0 and record["ambiguous"] in (True, False)
+    assert record["fit_check"]["dof"] == cal.dof_ > 0
+    assert record["fit_check"]["p_value"] == pytest.approx(cal.p_value_)
     again = load_calibration(path)
     shots = pd.DataFrame({"d": [10.0, 11.0], "sx": [230.0, 231.0], "sy": [240.0, 241],
                           "sz": [20.0, 21.0], "theta": [0.0, 1.0]})  # fmt: skip

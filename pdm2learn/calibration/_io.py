@@ -20,12 +20,17 @@ def _list(value):
     return None if value is None else np.asarray(value, dtype=float).tolist()
 
 
+def _number(value):
+    return None if value is None else float(value)
+
+
 def save_calibration(calibrator, path, **info):
     """Write a fitted :class:`TurntableCalibrator` to a JSON file.
 
     The file holds the beam direction ``v``, the turntable axis ``n`` and
     its centre ``center`` (3-vectors, mm for the centre), their 9 × 9
-    ``covariance`` (order v, n, center), the ``gauge`` (the centre is where
+    ``covariance`` (order v, n, center), the ``fit_check`` (χ², degrees of
+    freedom and p-value of the joint fit), the ``gauge`` (the centre is where
     the axis crosses the plane ``z = center_z``), whether the data admit the
     half-turn second solution (``ambiguous`` and that ``alternative``), the
     linear solution, the tip, the estimated angle of each edge frame, the
@@ -73,6 +78,13 @@ def save_calibration(calibrator, path, **info):
         "tip": _list(calibrator.tip_),
         "theta": {str(k): float(v) for k, v in calibrator.theta_.items()},
         "cost": None if calibrator.cost_ is None else float(calibrator.cost_),
+        "fit_check": {
+            "chi2": _number(calibrator.chi2_),
+            "dof": None if calibrator.dof_ is None else int(calibrator.dof_),
+            "p_value": _number(calibrator.p_value_),
+            "meaning": "chi-square of the joint fit's whitened residuals under "
+            "the stated noise model, its degrees of freedom and p-value",
+        },
         "n_edge_frames": int(calibrator.n_edge_frames_),
         "params": {
             key: list(value) if isinstance(value, tuple) else value
@@ -140,6 +152,11 @@ def load_calibration(path):
         k: np.asarray(v, dtype=float) for k, v in alternative.items()
     }  # fmt: skip
     calibrator.cost_ = record.get("cost")
+    check = record.get("fit_check") or {}
+    calibrator.chi2_ = check.get("chi2")
+    calibrator.dof_ = check.get("dof")
+    calibrator.p_value_ = check.get("p_value")
+    calibrator.residuals_ = None  # per point: in the fit, not in the file
     calibrator.n_edge_frames_ = int(record.get("n_edge_frames", 0))
     calibrator.info_ = record.get("info", {})
     return calibrator
