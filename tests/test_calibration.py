@@ -228,16 +228,24 @@ def test_center_points_weighting_and_covariance():
             "amplitude": [1.0, 1.0, 2.0, 0.1],
         }
     )  # fmt: skip
-    points = center_points(raw, threshold=0.5, stage_std=0.02)
+    points = center_points(raw, threshold=0.5, weighting="amplitude")
     assert len(points) == 1
     row = points.iloc[0]
     assert row["n_points"] == 3  # the weak outlier is thresholded away
     assert row["sx"] == pytest.approx((1 + 2 + 2 * 3) / 4)
     assert row["d"] == pytest.approx((10.0 + 10.2 + 2 * 10.1) / 4)
-    n_eff = 1 / (0.25**2 + 0.25**2 + 0.5**2)
-    assert row["var_sx"] == pytest.approx(0.02**2 / n_eff)
-    literal = center_points(raw, stage_std=None).iloc[0]
+    # A commanded stage reading carries no direct noise: var_sx is the
+    # extraction error, the weights' relative noise moving the centroid.
+    quiet = center_points(raw, weighting="amplitude", stage_std=1e-9,
+                          amplitude_std=0.1).iloc[0]  # fmt: skip
+    spread = np.array([1.0, 2.0, 3.0]) - row["sx"]
+    assert quiet["var_sx"] == pytest.approx(
+        np.sum((spread * 0.1 * np.array([1.0, 1.0, 2.0])) ** 2) / 4**2
+    )
+    literal = center_points(raw, stage_std=None, weighting="amplitude").iloc[0]
     assert literal["var_sx"] > row["var_sx"]  # the raster spread, per the paper
+    excess = center_points(raw, threshold=0.4).iloc[0]  # weights A − 0.4·2
+    assert excess["sx"] == pytest.approx((0.2 * 1 + 0.2 * 2 + 1.2 * 3) / 1.6)
 
 
 def test_center_points_one_per_edge_row():

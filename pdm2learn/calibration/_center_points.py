@@ -94,17 +94,30 @@ def raw_points(shots, waveforms, pipeline, fs, window=(-4e-6, 4e-6)):
     return raw
 
 
-def center_points(raw, threshold=0.5, min_points=2, stage_std=0.02):
+def center_points(
+    raw, threshold=0.5, min_points=2, stage_std=0.02, amplitude_std=0.03,
+    weighting="excess",
+):  # fmt: skip
     """Centre points of tip and edge frames, with their covariances.
 
     In each group — a whole frame for ``kind="tip"`` (one centre per frame),
     one raster row (``row`` column) of a frame for ``kind="edge"`` (one centre
     per row) — the raw points with a depth reading and an amplitude of at least
     ``threshold`` times the group's largest are kept, and the centre is their
-    amplitude-weighted mean stage position and depth. By the central limit
-    theorem its covariance is ``Σ = Σ_P / n`` (paper §IV-D) with ``Σ_P`` the
-    covariance of the raw readings and ``n`` the effective number of points,
-    ``(Σw)² / Σw²``.
+    weighted mean stage position and depth.
+
+    The covariance of a centre is that of a weighted mean whose weights are
+    noisy (the extraction error), by the delta method over the group's own raw
+    points: with ``y_i = (S_i, d_i)`` and weights ``w_i``,
+    ``Var(ȳ) = Σ_i D_i D_iᵀ σ²(A_i) + s_d² / n_eff`` (depth only), where
+    ``D_i = ∂ȳ/∂A_i`` and ``σ²(A_i) = stage_std² |∇A_i|² + (amplitude_std A_i)²``.
+    The first term is the amplitude change when the stage lands
+    ``stage_std`` off its commanded (reported) position; ``∇A_i`` is the
+    amplitude gradient along the raster, by least squares over each point's
+    raster neighbours. ``s_d²`` is the weighted spread of the depths (the
+    ranging noise plus the depth change of a mislanded shot) and ``n_eff =
+    (Σw)² / Σw²``. The stage reading is the commanded position, so it adds no
+    direct term: a mislanded shot is seen only through its amplitude and depth.
 
     Parameters
     ----------
@@ -119,11 +132,22 @@ def center_points(raw, threshold=0.5, min_points=2, stage_std=0.02):
     min_points : int, default=2
         Groups with fewer points above the threshold give no centre point.
     stage_std : float or None, default=0.02
-        Reading (repeatability) noise in mm of one raw stage coordinate, so
-        that ``Σ_P = stage_std² I``. ``None`` follows the paper literally:
-        ``Σ_P`` is the sample covariance of the group's raw stage readings,
-        which is their raster spread in X and Z (conservative) and nearly zero
-        in Y (over-confident); use it only with readings that carry noise.
+        Landing error in mm of the stage per axis and shot (actual minus
+        reported position). ``None`` follows the paper literally: the
+        covariance is ``Σ_P / n_eff`` with ``Σ_P`` the sample covariance of the
+        group's raw stage readings (their raster spread: conservative in X and
+        Z, nearly zero in Y), without the extraction error.
+    amplitude_std : float, default=0.03
+        Relative standard deviation of one shot's OA amplitude (the laser's
+        pulse-energy stability, divided by √(shots averaged)).
+    weighting : {"excess", "amplitude"}, default="excess"
+        ``"excess"``: weights ``A_i − threshold·A_peak``, the amplitude above
+        the threshold, so that a point crossing the threshold enters with zero
+        weight and the centre is continuous in the amplitudes (the delta
+        method then holds). ``"amplitude"``: weights ``A_i`` (the paper); a
+        point crossing the threshold makes the centre jump, which the
+        covariance does not include (over-confident by about 1.5× laterally
+        with a 0.1 mm raster under a 0.39 mm laser spot).
 
     Returns
     -------
@@ -147,6 +171,17 @@ def center_points(raw, threshold=0.5, min_points=2, stage_std=0.02):
         raise ValueError(f"min_points must be a positive integer, got {min_points!r}")
     if stage_std is not None:
         stage_std = check_positive("stage_std", stage_std)
+    amplitude_std = check_positive("amplitude_std", amplitude_std, allow_zero=True)
+    if weighting not in ("excess", "amplitude"):
+        raise ValueError(
+            f"weighting must be 'excess' or 'amplitude', got {weighting!r}."
+        )
+    if weighting == "excess" and threshold == 1:
+        raise ValueError(
+            "weighting='excess' weighs the amplitude above threshold × peak, "
+            "which is nothing at threshold=1; lower the threshold (0.5) or use "
+            "weighting='amplitude'."
+        )
     kinds = set(raw["kind"].unique()) - {"tip", "edge"}
     if kinds:
         raise ValueError(f"kind must be 'tip' or 'edge', got {sorted(kinds)}.")
@@ -155,11 +190,12 @@ def center_points(raw, threshold=0.5, min_points=2, stage_std=0.02):
             "Edge frames give one centre point per raster row: the raw-point "
             "table needs a 'row' column numbering the rows of each frame."
         )
+    noise = (stage_std, amplitude_std)
     rows = []
     for (frame, kind), group in raw.groupby(["frame", "kind"], sort=True):
         parts = [(None, group)] if kind == "tip" else group.groupby("row")
         for row, part in parts:
-            centre = _centre(part, threshold, min_points, stage_std)
+            centre = _centre(part, threshold, min_points, noise, weighting)
             if centre is not None:
                 centre.update(frame=frame, kind=kind)
                 if kind == "edge":
@@ -170,31 +206,67 @@ def center_points(raw, threshold=0.5, min_points=2, stage_std=0.02):
     return pd.DataFrame(rows, columns=columns)
 
 
-def _centre(part, threshold, min_points, stage_std):
+def _centre(part, threshold, min_points, noise, weighting):
+    stage_std, amplitude_std = noise
     depth = part["d"].to_numpy(float)
     amplitude = part["amplitude"].to_numpy(float)
     valid = np.isfinite(depth) & np.isfinite(amplitude) & (amplitude > 0)
     if not valid.any():
         return None
-    keep = valid & (amplitude >= threshold * amplitude[valid].max())
+    peak = amplitude[valid].max()
+    keep = valid & (amplitude >= threshold * peak)
     if keep.sum() < min_points:
         return None
-    w = amplitude[keep] / amplitude[keep].sum()
-    n_eff = 1.0 / np.sum(w**2)
-    stage = part[list(STAGE)].to_numpy(float)[keep]
-    depth = depth[keep]
+    stage_all = part[list(STAGE)].to_numpy(float)
+    y = np.column_stack([stage_all, depth])[keep]  # (S, d) per kept point
+    a = amplitude[keep]
+    excess = weighting == "excess"
+    w = a - threshold * peak if excess else a
+    if w.sum() <= 0:  # every kept point exactly at the threshold
+        w = a
+    total = w.sum()
+    mean = w @ y / total
+    n_eff = total**2 / np.sum(w**2)
+    spread_d = np.sum(w * (y[:, 3] - mean[3]) ** 2) / total
+    spread_d *= n_eff / max(n_eff - 1, 1)
     centre = {"theta": float(part["theta"].iloc[0]), "n_points": int(keep.sum())}
-    mean_d = w @ depth
-    centre["d"] = mean_d
-    spread_d = np.sum(w * (depth - mean_d) ** 2) * n_eff / max(n_eff - 1, 1)
-    centre["var_d"] = max(spread_d, 1e-12) / n_eff
-    mean_s = w @ stage
+    centre["d"] = mean[3]
+    if stage_std is None:
+        spread = (w @ (y[:, :3] - mean[:3]) ** 2) / total * n_eff / max(n_eff - 1, 1)
+        cov = np.diag([*spread, 0.0]) / n_eff
+    else:
+        # ∂ȳ/∂A_i: (y_i − ȳ)/Σw, and with excess weights the peak amplitude
+        # also sets every weight through the threshold.
+        grad = (y - mean) / total
+        if excess:
+            grad[np.argmax(a)] -= threshold * grad.sum(axis=0)
+        slope = _amplitude_gradient(stage_all, np.nan_to_num(amplitude))[keep]
+        var_a = stage_std**2 * np.sum(slope**2, axis=1) + (amplitude_std * a) ** 2
+        cov = (grad * var_a[:, None]).T @ grad
+    centre["var_d"] = max(spread_d / n_eff + cov[3, 3], 1e-12)
     for j, c in enumerate(STAGE):
-        centre[c] = mean_s[j]
-        if stage_std is None:
-            spread = np.sum(w * (stage[:, j] - mean_s[j]) ** 2)
-            spread *= n_eff / max(n_eff - 1, 1)
-        else:
-            spread = stage_std**2
-        centre[f"var_{c}"] = max(spread, 1e-12) / n_eff
+        centre[c] = mean[j]
+        centre[f"var_{c}"] = max(cov[j, j], 1e-12)
     return centre
+
+
+def _amplitude_gradient(stage, amplitude):
+    """Amplitude gradient (per mm) at each raw point of a group's raster.
+
+    Least squares over the point's neighbours within 1.5 raster steps (the
+    median nearest-neighbour distance), in the span of their offsets: a row
+    gives the slope along the row, an X–Z raster the gradient in its plane.
+    """
+    offset = stage[None, :, :] - stage[:, None, :]
+    distance = np.linalg.norm(offset, axis=2)
+    np.fill_diagonal(distance, np.inf)
+    if len(stage) < 2:
+        return np.zeros_like(stage)
+    step = np.median(distance.min(axis=1))
+    slope = np.zeros_like(stage)
+    for i in range(len(stage)):
+        near = distance[i] <= 1.5 * step
+        if near.any():
+            change = amplitude[near] - amplitude[i]
+            slope[i] = np.linalg.lstsq(offset[i, near], change, rcond=None)[0]
+    return slope

@@ -5,7 +5,14 @@ import numbers
 import numpy as np
 import pandas as pd
 
-__all__ = ["check_positive", "check_table", "measurement_covariance", "observed"]
+__all__ = [
+    "check_positive",
+    "check_table",
+    "measurement_covariance",
+    "measurement_variances",
+    "observed",
+    "point_covariance",
+]
 
 STAGE = ("sx", "sy", "sz")
 VARIANCES = ("var_d", "var_sx", "var_sy", "var_sz")
@@ -75,12 +82,12 @@ def observed(table, v):
     return stage + table["d"].to_numpy(float)[:, None] * v
 
 
-def measurement_covariance(table, v, stage_std, depth_std):
-    """Covariance of each observed point ``S + d·v``: ``Σ_S + σ_d² v vᵀ``.
+def measurement_variances(table, stage_std, depth_std):
+    """Stage and depth variances of each centre point, in mm².
 
     Variance columns of the table are used where present; otherwise the
     documented per-centre-point noise ``stage_std`` / ``depth_std`` (mm).
-    Returns an array of shape ``(n, 3, 3)`` in mm².
+    Returns ``stage_var`` of shape ``(n, 3)`` and ``depth_var`` of shape ``(n,)``.
     """
     n = len(table)
     stage_var = np.column_stack(
@@ -96,7 +103,25 @@ def measurement_covariance(table, v, stage_std, depth_std):
         if "var_d" in table.columns
         else np.full(n, depth_std**2)
     )
-    cov = np.zeros((n, 3, 3))
+    return stage_var, depth_var
+
+
+def point_covariance(stage_var, depth_var, v):
+    """Covariance of each observed point ``S + d·v``: ``Σ_S + σ_d² v vᵀ``.
+
+    ``stage_var`` (n, 3) and ``depth_var`` (n,) in mm² (see
+    :func:`measurement_variances`); returns shape ``(n, 3, 3)`` in mm².
+    """
+    cov = np.zeros((len(depth_var), 3, 3))
     cov[:, [0, 1, 2], [0, 1, 2]] = stage_var
     cov += depth_var[:, None, None] * np.outer(v, v)
     return cov
+
+
+def measurement_covariance(table, v, stage_std, depth_std):
+    """Covariance of each observed point ``S + d·v`` of a table, at beam ``v``.
+
+    See :func:`measurement_variances` and :func:`point_covariance`; returns
+    an array of shape ``(n, 3, 3)`` in mm².
+    """
+    return point_covariance(*measurement_variances(table, stage_std, depth_std), v)

@@ -23,8 +23,9 @@ from pdm2learn.calibration._table import (
     STAGE,
     check_positive,
     check_table,
-    measurement_covariance,
+    measurement_variances,
     observed,
+    point_covariance,
 )
 
 __all__ = ["TurntableCalibrator"]
@@ -460,15 +461,15 @@ class _JointFit:
         self.en = np.column_stack(tangent_basis(n))
         self.tip_stage = tips[list(STAGE)].to_numpy(float)
         self.tip_depth = tips["d"].to_numpy(float)
-        self.tip_white = whitening(
-            measurement_covariance(tips, v, stage_std, depth_std)
-        )
+        # Point covariances Σ_S + σ_d² v vᵀ depend on v: kept as variances and
+        # rebuilt with the current v at every evaluation.
+        self.tip_var = measurement_variances(tips, stage_std, depth_std)
         self.tip0 = observed(tips, v).mean(axis=0)
         table = pd.concat([f.table for f in frames], ignore_index=True)
         self.index = np.repeat(np.arange(len(frames)), [len(f.table) for f in frames])
         self.stage = table[list(STAGE)].to_numpy(float)
         self.depth = table["d"].to_numpy(float)
-        self.cov = measurement_covariance(table, v, stage_std, depth_std)
+        self.edge_var = measurement_variances(table, stage_std, depth_std)
         self.theta_read = np.array([f.theta for f in frames])
         theta_var = (
             np.array([f.table["var_theta"].iloc[0] for f in frames])
@@ -498,7 +499,8 @@ class _JointFit:
     def residuals(self, p):
         v, n, center, tip, q, point, theta = self._unpack(p)
         tip_error = tip - self.tip_stage - self.tip_depth[:, None] * v
-        tip_res = np.einsum("nij,nj->ni", self.tip_white, tip_error).ravel()
+        tip_white = whitening(point_covariance(*self.tip_var, v))
+        tip_res = np.einsum("nij,nj->ni", tip_white, tip_error).ravel()
         rot = rotation(n, theta)
         qf = rot @ q
         pf = center + (rot @ (point - center))
@@ -511,9 +513,10 @@ class _JointFit:
         u1, u2 = b1[self.index], b2[self.index]
         r1 = np.einsum("ni,ni->n", u1, error)
         r2 = np.einsum("ni,ni->n", u2, error)
-        s11 = np.einsum("ni,nij,nj->n", u1, self.cov, u1)
-        s12 = np.einsum("ni,nij,nj->n", u1, self.cov, u2)
-        s22 = np.einsum("ni,nij,nj->n", u2, self.cov, u2)
+        cov = point_covariance(*self.edge_var, v)
+        s11 = np.einsum("ni,nij,nj->n", u1, cov, u1)
+        s12 = np.einsum("ni,nij,nj->n", u1, cov, u2)
+        s22 = np.einsum("ni,nij,nj->n", u2, cov, u2)
         l11 = np.sqrt(s11)
         l21 = s12 / l11
         l22 = np.sqrt(s22 - l21**2)
