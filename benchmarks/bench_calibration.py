@@ -10,12 +10,15 @@ import time
 
 import numpy as np
 
-from pdm2learn.calibration import TurntableCalibrator
+from pdm2learn import workflow
+from pdm2learn.calibration import TurntableCalibrator, center_points
+from pdm2learn.datasets import make_calibration
 from pdm2learn.experiments import (
     calibration_experiment,
     calibration_table,
     format_calibration_table,
 )
+from pdm2learn.experiments._calibration import calibration_errors, fit_ranging
 from pdm2learn.simulation import CalibrationRig
 
 ERRORS = ["v_error", "n_error", "center_error"]
@@ -26,7 +29,31 @@ def medians(**design):
     return results.loc[results["fit"] == "joint", ERRORS].median().to_numpy()
 
 
+def coverage(seeds=40):
+    """RMS error / RMS reported σ over the waveform chain, per centre weighting."""
+    ranging = fit_ranging(random_state=1000)
+    raws = []
+    for seed in range(seeds):
+        data = make_calibration(mode="waveforms", random_state=seed)
+        raws.append((workflow.calibrate(data, ranging).raw, data.truth))
+    print(f"\ncoverage over {seeds} seeds (waveforms): RMS error / RMS reported σ")
+    print("  weighting    v      n      X_R ⊥ n   (v deg, n deg, X_R mm)")
+    for weighting in ("amplitude", "excess"):
+        errors, stds = [], []
+        for raw, truth in raws:
+            cal = TurntableCalibrator().fit(center_points(raw, weighting=weighting))
+            errors.append(calibration_errors(cal.v_, cal.n_, cal.center_, truth))
+            cov = cal.covariance_
+            stds.append([np.sqrt(np.trace(cov[b:b + 3, b:b + 3])) for b in (0, 3, 6)])
+        stds = np.array(stds) * [np.degrees(1), np.degrees(1), 1.0]
+        ratio = np.sqrt((np.square(errors)).mean(0) / (stds**2).mean(0))
+        rms = np.sqrt(np.square(errors).mean(0))
+        print(f"  {weighting:10s} " + " ".join(f"{r:6.2f}" for r in ratio)
+              + "   RMS error " + " ".join(f"{e:.4f}" for e in rms))  # fmt: skip
+
+
 def main():
+    coverage()
     rig = CalibrationRig()
     print(format_calibration_table(calibration_table(random_state=0), rig.truth))
     results = calibration_experiment(seeds=100)
