@@ -1,7 +1,11 @@
 """Calibration of the beam direction and the turntable pose (paper §IV)."""
 
 from pdm2learn.calibration._beam import BeamCalibrator
-from pdm2learn.calibration._center_points import center_points, raw_points
+from pdm2learn.calibration._center_points import (
+    amplitude_scatter,
+    center_points,
+    raw_points,
+)
 from pdm2learn.calibration._fit_check import CalibrationFitWarning
 from pdm2learn.calibration._io import load_calibration, save_calibration
 from pdm2learn.calibration._turntable import TurntableCalibrator
@@ -10,6 +14,7 @@ __all__ = [
     "BeamCalibrator",
     "CalibrationFitWarning",
     "TurntableCalibrator",
+    "amplitude_scatter",
     "center_points",
     "load_calibration",
     "raw_points",

@@ -6,7 +6,7 @@ from scipy.signal import hilbert
 
 from pdm2learn.calibration._table import STAGE, check_positive
 
-__all__ = ["center_points", "raw_points"]
+__all__ = ["amplitude_scatter", "center_points", "raw_points"]
 
 RAW_COLUMNS = ("frame", "kind", "theta", "d", *STAGE, "amplitude")
 
@@ -95,7 +95,7 @@ def raw_points(shots, waveforms, pipeline, fs, window=(-4e-6, 4e-6)):
 
 
 def center_points(
-    raw, threshold=0.5, min_points=2, stage_std=0.02, amplitude_std=0.03,
+    raw, threshold=0.5, min_points=2, stage_std=0.02, amplitude_std=None,
     weighting="excess",
 ):  # fmt: skip
     """Centre points of tip and edge frames, with their covariances.
@@ -137,9 +137,13 @@ def center_points(
         covariance is ``Σ_P / n_eff`` with ``Σ_P`` the sample covariance of the
         group's raw stage readings (their raster spread: conservative in X and
         Z, nearly zero in Y), without the extraction error.
-    amplitude_std : float, default=0.03
-        Relative standard deviation of one shot's OA amplitude (the laser's
-        pulse-energy stability, divided by √(shots averaged)).
+    amplitude_std : float or None, default=None
+        Relative standard deviation of one shot's OA amplitude beyond the
+        landing error (pulse-energy instability, electronic noise). ``None``
+        estimates it from the scan itself (see :func:`amplitude_scatter`): the
+        scatter of each kept amplitude about a local quadratic fit to its raster
+        neighbours (leave-one-out), minus the part ``stage_std |∇A|`` that the
+        landing error explains, pooled over all groups of the scan.
     weighting : {"excess", "amplitude"}, default="excess"
         ``"excess"``: weights ``A_i − threshold·A_peak``, the amplitude above
         the threshold, so that a point crossing the threshold enters with zero
@@ -171,7 +175,8 @@ def center_points(
         raise ValueError(f"min_points must be a positive integer, got {min_points!r}")
     if stage_std is not None:
         stage_std = check_positive("stage_std", stage_std)
-    amplitude_std = check_positive("amplitude_std", amplitude_std, allow_zero=True)
+    if amplitude_std is not None:
+        amplitude_std = check_positive("amplitude_std", amplitude_std, allow_zero=True)
     if weighting not in ("excess", "amplitude"):
         raise ValueError(
             f"weighting must be 'excess' or 'amplitude', got {weighting!r}."
@@ -190,17 +195,23 @@ def center_points(
             "Edge frames give one centre point per raster row: the raw-point "
             "table needs a 'row' column numbering the rows of each frame."
         )
+    groups = [
+        (frame, kind, row, part)
+        for (frame, kind), group in raw.groupby(["frame", "kind"], sort=True)
+        for row, part in ([(None, group)] if kind == "tip" else group.groupby("row"))
+    ]
+    if amplitude_std is None and stage_std is not None:
+        parts = [part for *_, part in groups]
+        amplitude_std = amplitude_scatter(parts, threshold, stage_std)
     noise = (stage_std, amplitude_std)
     rows = []
-    for (frame, kind), group in raw.groupby(["frame", "kind"], sort=True):
-        parts = [(None, group)] if kind == "tip" else group.groupby("row")
-        for row, part in parts:
-            centre = _centre(part, threshold, min_points, noise, weighting)
-            if centre is not None:
-                centre.update(frame=frame, kind=kind)
-                if kind == "edge":
-                    centre["row"] = row
-                rows.append(centre)
+    for frame, kind, row, part in groups:
+        centre = _centre(part, threshold, min_points, noise, weighting)
+        if centre is not None:
+            centre.update(frame=frame, kind=kind)
+            if kind == "edge":
+                centre["row"] = row
+            rows.append(centre)
     columns = ["frame", "kind", "theta", "d", *STAGE, "var_d"]
     columns += [f"var_{c}" for c in STAGE] + ["n_points", "row"]
     return pd.DataFrame(rows, columns=columns)
@@ -270,3 +281,87 @@ def _amplitude_gradient(stage, amplitude):
             change = amplitude[near] - amplitude[i]
             slope[i] = np.linalg.lstsq(offset[i, near], change, rcond=None)[0]
     return slope
+
+
+def amplitude_scatter(groups, threshold=0.5, stage_std=0.02):
+    """Relative amplitude noise of one shot beyond the landing error, from a scan.
+
+    Each group's kept amplitudes (at least ``threshold`` × its peak, with a
+    depth) are predicted from their raster neighbours within 2.5 steps by a
+    quadratic least-squares fit that leaves the point out; with prediction
+    leverage ``h_i`` the residual ``r_i`` has variance ``σ²(A_i) (1 + h_i)``.
+    Pooled over the scan, ``s² = Σ (r_i² / (1 + h_i) − stage_std² |∇A_i|²) /
+    Σ A_i²``: the residual power not explained by the landing error, per unit
+    amplitude. Returns ``s`` (0 when the landing error explains it all).
+
+    Parameters
+    ----------
+    groups : list of pandas.DataFrame
+        The raw-point groups (tip frames, edge rows) of one scan.
+    threshold : float, default=0.5
+        Fraction of a group's peak amplitude a point needs to count.
+    stage_std : float, default=0.02
+        Landing error of the stage in mm per axis and shot.
+
+    Returns
+    -------
+    amplitude_std : float
+        Estimated relative standard deviation of one shot's amplitude.
+    """
+    residual = explained = power = 0.0
+    for part in groups:
+        stage = part[list(STAGE)].to_numpy(float)
+        depth = part["d"].to_numpy(float)
+        amplitude = np.nan_to_num(part["amplitude"].to_numpy(float))
+        valid = np.isfinite(depth) & (amplitude > 0)
+        if not valid.any():
+            continue
+        keep = valid & (amplitude >= threshold * amplitude[valid].max())
+        r, h = _leave_one_out(stage, amplitude)
+        use = keep & np.isfinite(r)
+        slope = _amplitude_gradient(stage, amplitude)[use]
+        residual += np.sum(r[use] ** 2 / (1 + h[use]))
+        explained += stage_std**2 * np.sum(slope**2)
+        power += np.sum(amplitude[use] ** 2)
+    if power == 0:
+        return 0.0
+    return float(np.sqrt(max(residual - explained, 0.0) / power))
+
+
+def _leave_one_out(stage, amplitude, radius=2.5):
+    """Leave-one-out residuals and leverages of a local quadratic raster fit.
+
+    Coordinates are the raster's principal directions (a row is 1-D, an
+    X–Z raster 2-D), in raster steps; points with too few neighbours for the
+    fit get ``NaN``.
+    """
+    residual = np.full(len(stage), np.nan)
+    leverage = np.full(len(stage), np.nan)
+    if len(stage) < 2:
+        return residual, leverage
+    centred = stage - stage.mean(axis=0)
+    _, sv, vt = np.linalg.svd(centred, full_matrices=False)
+    u = centred @ vt[sv > 1e-6 * sv[0]].T
+    distance = np.linalg.norm(u[:, None] - u[None], axis=2)
+    np.fill_diagonal(distance, np.inf)
+    u = u / np.median(distance.min(axis=1))
+    distance = np.linalg.norm(u[:, None] - u[None], axis=2)
+    np.fill_diagonal(distance, np.inf)
+    dims = u.shape[1]
+    pairs = [(a, b) for a in range(dims) for b in range(a, dims)]
+
+    def basis(x):
+        quadratic = [x[:, a] * x[:, b] for a, b in pairs]
+        return np.column_stack([np.ones(len(x)), x, *quadratic])
+
+    at_point = basis(np.zeros((1, dims)))[0]
+    for i in range(len(u)):
+        near = distance[i] <= radius
+        design = basis(u[near] - u[i])
+        if len(design) <= design.shape[1]:
+            continue
+        inverse = np.linalg.pinv(design.T @ design)
+        coef = inverse @ design.T @ amplitude[near]
+        residual[i] = amplitude[i] - at_point @ coef
+        leverage[i] = at_point @ inverse @ at_point
+    return residual, leverage
