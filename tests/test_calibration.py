@@ -18,6 +18,7 @@ from pdm2learn.calibration import (
     BeamCalibrator,
     CalibrationFitWarning,
     TurntableCalibrator,
+    amplitude_scatter,
     center_points,
     raw_points,
 )
@@ -384,6 +385,29 @@ def test_center_points_weighting_and_covariance():
     assert literal["var_sx"] > row["var_sx"]  # the raster spread, per the paper
     excess = center_points(raw, threshold=0.4).iloc[0]  # weights A − 0.4·2
     assert excess["sx"] == pytest.approx((0.2 * 1 + 0.2 * 2 + 1.2 * 3) / 1.6)
+
+
+def test_amplitude_scatter_reads_the_noise_beyond_the_landing_error():
+    # Rows across a smooth (Lorentzian) spot profile, 0.1 mm raster.
+    rng = np.random.default_rng(0)
+    x = np.arange(-0.7, 0.75, 0.1)
+
+    def rows(landing, relative):
+        true_x = x + landing * rng.standard_normal((300, x.size))
+        amplitude = 10 / (1 + (true_x / 0.3) ** 2)
+        amplitude *= 1 + relative * rng.standard_normal(amplitude.shape)
+        return [
+            pd.DataFrame({"sx": x, "sy": 0.0, "sz": 0.0, "d": 10.0, "amplitude": a})
+            for a in amplitude
+        ]
+
+    assert amplitude_scatter(rows(0.0, 0.05), stage_std=1e-6) == pytest.approx(
+        0.05, rel=0.15
+    )
+    # Landing error alone is explained by stage_std |∇A| (curvature leaves ~1 %).
+    assert amplitude_scatter(rows(0.02, 0.0), stage_std=0.02) < 0.02
+    noisy = amplitude_scatter(rows(0.02, 0.05), stage_std=0.02)
+    assert noisy == pytest.approx(0.05, rel=0.2)
 
 
 def test_center_points_one_per_edge_row():

@@ -21,11 +21,16 @@ def reported_std(covariance):
 
 
 @pytest.mark.slow
-def test_reported_sigma_covers_the_waveform_chain_error():
+@pytest.mark.parametrize(
+    ("seeds", "sensor_params"), [(40, {}), (20, {"energy_jitter": 0.06})]
+)
+def test_reported_sigma_covers_the_waveform_chain_error(seeds, sensor_params):
+    # The amplitude noise is estimated from each scan, so a noisier laser
+    # must widen the reported σ by itself.
     ranging = fit_ranging(random_state=1000)
     errors, stds = [], []
-    for seed in range(40):
-        data = make_calibration(mode="waveforms", random_state=seed)
+    for seed in range(seeds):
+        data = make_calibration(mode="waveforms", random_state=seed, **sensor_params)
         cal = workflow.calibrate(data, ranging).calibrator
         errors.append(calibration_errors(cal.v_, cal.n_, cal.center_, data.truth))
         stds.append(reported_std(cal.covariance_))

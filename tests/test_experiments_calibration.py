@@ -46,14 +46,15 @@ def test_household_modalities_follow_the_materials(household, name):
 @pytest.mark.parametrize("name", list(RESPONDS))
 def test_household_errors_within_documented_bounds(household, name):
     # docs/calibration.md: mean ≤ 0.03 mm + 2σ of the calibrated axis at the
-    # scan height (the lever-arm bias), scatter ≤ 0.04 mm, every point ≤ 0.5 mm.
+    # scan height (the lever-arm bias), scatter ≤ 0.04 mm + 2σ (a tilted axis
+    # makes the error turn with the table: scatter, too), every point ≤ 0.5 mm.
     _, _, results = household
     result = results[name]
     assert 0.0 < result.axis_std < 0.25
     for m, row in result.errors.iterrows():
         assert row["n_points"] >= 20, m
         assert row["mean"] <= 0.03 + 2 * result.axis_std, m
-        assert row["std"] <= 0.04, m
+        assert row["std"] <= 0.04 + 2 * result.axis_std, m
         assert row["max"] <= 0.5, m
 
 
