@@ -20,7 +20,12 @@ from pdm2learn.calibration import (
 )
 from pdm2learn.datasets import make_calibration, make_object_scan, make_ranging
 from pdm2learn.pipeline import make_ranging_pipeline
-from pdm2learn.reconstruction import Reconstructor, contour_error, register_contour
+from pdm2learn.reconstruction import (
+    Reconstructor,
+    contour_error,
+    contour_scorer,
+    register_contour,
+)
 
 
 @pytest.fixture(scope="module")
@@ -165,16 +170,6 @@ def test_registration_from_points_on_part_of_the_outline():
     assert error.mean() < 0.05 and error.max() < 0.1  # mm
 
 
-def contour_scorer(contour):
-    """Model-selection score: minus the mean contour error (mm) of the points."""
-
-    def score(reconstructor, shots, y=None):
-        points = reconstructor.transform(shots)
-        return -contour_error(points[["x", "y"]].to_numpy(), contour).mean()
-
-    return score
-
-
 def test_clone_keeps_a_fitted_calibration(chain):
     _, shots, reconstructor, points = reconstruct(chain, "aluminium_block")
     calibrator = reconstructor.calibrator
@@ -208,6 +203,10 @@ def test_calibrator_parameters_cannot_be_set_through_the_reconstructor(chain):
 def test_cross_validate_and_grid_search_over_modalities(chain):
     scan, shots, _, points = reconstruct(chain, "aluminium_block")
     score = contour_scorer(scan.contour)
+    fitted = Reconstructor(chain[1]).fit(shots)
+    assert score(fitted, shots) == pytest.approx(
+        -contour_error(points[["x", "y"]].to_numpy(), scan.contour).mean()
+    )
     folds = KFold(4, shuffle=True, random_state=0)
     result = cross_validate(Reconstructor(chain[1]), shots, scoring=score, cv=folds)
     # Each fold's points lie within the block's full-scan error (≤ 0.075 mm).

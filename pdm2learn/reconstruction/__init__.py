@@ -3,7 +3,8 @@
 from pdm2learn.reconstruction._reconstructor import (
     Reconstructor,
     contour_error,
+    contour_scorer,
     register_contour,
 )
 
-__all__ = ["Reconstructor", "contour_error", "register_contour"]
+__all__ = ["Reconstructor", "contour_error", "contour_scorer", "register_contour"]

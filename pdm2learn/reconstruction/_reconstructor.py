@@ -9,7 +9,7 @@ from sklearn.base import BaseEstimator
 from sklearn.exceptions import NotFittedError
 from sklearn.utils.validation import check_is_fitted
 
-__all__ = ["Reconstructor", "contour_error", "register_contour"]
+__all__ = ["Reconstructor", "contour_error", "contour_scorer", "register_contour"]
 
 _POSE = ("sx", "sy", "sz", "theta")
 
@@ -326,3 +326,30 @@ def contour_error(points, contour, register=True):
     if register:
         contour = register_contour(points, contour)
     return _segment_distance(points, contour)
+
+
+def contour_scorer(contour):
+    """A scorer for model selection on reconstructions: minus the mean contour error.
+
+    For ``cross_validate`` or ``GridSearchCV`` over a :class:`Reconstructor`
+    (``scoring=contour_scorer(contour)``): the score of a fitted reconstructor
+    on a table of ranged shots is ``-mean(contour_error(points, contour))`` in
+    mm, so higher is better, as scikit-learn's scorers are.
+
+    Parameters
+    ----------
+    contour : array-like of shape (m, 2)
+        The true cross-section in mm (see :func:`contour_error`).
+
+    Returns
+    -------
+    scorer : callable
+        ``scorer(reconstructor, shots, y=None) -> float``.
+    """
+    contour = _check_contour_input(np.zeros((1, 2)), contour)[1]
+
+    def score(reconstructor, shots, y=None):
+        points = reconstructor.transform(shots)
+        return -float(contour_error(points[["x", "y"]].to_numpy(float), contour).mean())
+
+    return score
