@@ -14,8 +14,12 @@ $(VENV)/.dev: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e ".[dev]"
 	touch $@
 
-$(VENV)/.bench: pyproject.toml $(VENV)/.dev
+AEON_PLUGIN := plugins/pdm2learn-aeon-classifiers
+
+# The aeon classifier plugin too, so bench_classifiers.py compares it with BOSS.
+$(VENV)/.bench: pyproject.toml $(AEON_PLUGIN)/pyproject.toml $(VENV)/.dev
 	$(BIN)/python -m pip install --quiet -e ".[dev,bench]"
+	$(BIN)/python -m pip install --quiet --no-deps -e $(AEON_PLUGIN)
 	touch $@
 
 demo: $(VENV)/.dev

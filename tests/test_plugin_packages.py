@@ -18,10 +18,11 @@ import numpy as np
 import pytest
 from sklearn.base import clone
 
-from pdm2learn.datasets import make_ranging
+from pdm2learn.datasets import make_materials, make_ranging
 from pdm2learn.pipeline import make_ranging_pipeline
 from pdm2learn.plugins import available, describe, load, refresh
 from pdm2learn.preprocessing import BandPassFilter
+from pdm2learn.workflow import train_classifier
 from tests.conftest import python_blocks
 
 PLUGINS = Path(__file__).resolve().parents[1] / "plugins"
@@ -58,6 +59,14 @@ def envelope_plugin(tmp_path_factory):
 def spline_plugin(tmp_path_factory):
     yield from _installed(
         tmp_path_factory, "pdm2learn-spline-rectifier", "pdm2learn_spline_rectifier"
+    )
+
+
+@pytest.fixture(scope="module")
+def aeon_plugin(tmp_path_factory):
+    pytest.importorskip("aeon", reason="the aeon classifiers run on aeon (dev extra)")
+    yield from _installed(
+        tmp_path_factory, "pdm2learn-aeon-classifiers", "pdm2learn_aeon_classifiers"
     )
 
 
@@ -135,8 +144,8 @@ def test_spline_rectifier_ranges_in_the_pipeline(spline_plugin, ranging_data):
     assert error.max(axis=0).max() < 0.02, error.max(axis=0)
 
 
-def test_spline_plugin_own_tests_pass(spline_plugin):
-    site, source = spline_plugin
+def _own_tests_pass(plugin):
+    site, source = plugin
     worktree = Path(__file__).resolve().parents[1]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), str(worktree)])}
     done = subprocess.run(
@@ -148,6 +157,43 @@ def test_spline_plugin_own_tests_pass(spline_plugin):
     assert " passed" in done.stdout and "failed" not in done.stdout
 
 
+def test_spline_plugin_own_tests_pass(spline_plugin):
+    _own_tests_pass(spline_plugin)
+
+
+# ------------------------------------------------------ aeon classifiers
+
+
+def test_aeon_classifiers_are_discovered_by_name(aeon_plugin):
+    entries = {name: rest for name, *rest in describe("classifiers")}
+    for name, target in [("minirocket", "MiniRocketClassifier"),
+                         ("weasel2", "WEASEL2Classifier"),
+                         ("cboss", "CBOSSClassifier")]:  # fmt: skip
+        assert entries[name] == [f"pdm2learn_aeon_classifiers:{target}",
+                                 "pdm2learn-aeon-classifiers 0.1.0"]  # fmt: skip
+    # The built-ins keep their names next to the plugin's.
+    assert {"boss", "boss-ensemble"} <= set(available("classifiers"))
+    for name in ("minirocket", "weasel2", "cboss"):
+        classifier = load("classifiers", name)(random_state=3)
+        assert clone(classifier).get_params()["random_state"] == 3
+
+
+def test_aeon_classifier_trains_by_name_in_the_workflow(aeon_plugin):
+    scan = make_materials("daily", n_per_class=10, random_state=5)
+    result = train_classifier(scan, classifier="minirocket", window=None, cv=3,
+                              random_state=0, n_kernels=840)  # fmt: skip
+    assert type(result.model[-1]).__name__ == "MiniRocketClassifier"
+    assert result.model[-1].n_kernels == 840
+    # Five targets whose OA strength differs ×1 … ×100: chance would be 0.2.
+    assert result.accuracy >= 0.9
+    assert set(result.model.predict(scan.waveforms)) <= set(result.labels)
+
+
+@pytest.mark.slow
+def test_aeon_plugin_own_tests_pass(aeon_plugin):
+    _own_tests_pass(aeon_plugin)
+
+
 # ------------------------------------------------------ the READMEs' examples
 
 
@@ -156,6 +202,7 @@ def test_spline_plugin_own_tests_pass(spline_plugin):
     [
         ("pdm2learn-envelope-tof", "envelope_plugin"),
         ("pdm2learn-spline-rectifier", "spline_plugin"),
+        ("pdm2learn-aeon-classifiers", "aeon_plugin"),
     ],
 )
 def test_readme_examples_run_with_the_package_installed(
