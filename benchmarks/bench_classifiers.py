@@ -250,17 +250,21 @@ def main():
         parser.error(f"not registered: {', '.join(unknown)} (installed: "
                      f"{', '.join(registered)})")  # fmt: skip
     datasets = args.datasets or (QUICK_DATASETS if args.quick else DATASETS)
-    print("classifiers: " + ", ".join(f"{c} ({registered[c]})" for c in classifiers))
+    print("classifiers: " + ", ".join(f"{c} ({registered[c]})" for c in classifiers),
+          flush=True)  # fmt: skip
     print(f"{args.resamples} resamples; simulated sets with {args.n_per_class} "
           "records per target, 3:1 splits\n")  # fmt: skip
     print(HEADER)
     print("-" * len(HEADER))
+    # The reference first, so each row prints with its ratios as it finishes.
+    order = sorted(classifiers, key=lambda c: c != REFERENCE)
     results = {}
     for dataset in datasets:
-        results[dataset] = {c: _run(c, dataset, args) for c in classifiers}
-        reference = results[dataset].get(REFERENCE, {})
-        reference = None if "error" in reference or not reference else reference
-        for c, r in results[dataset].items():
+        results[dataset] = {}
+        for c in order:
+            results[dataset][c] = r = _run(c, dataset, args)
+            reference = results[dataset].get(REFERENCE, {"error": "not run"})
+            reference = None if "error" in reference else reference
             print(_row(dataset, c, r, reference), flush=True)
     print(
         f"\nacc ± = mean ± std over resamples; fit s, pred s = medians over "

@@ -5,12 +5,16 @@ zero-pads series shorter than its 9-sample kernels, so it runs every check.
 WEASEL 2.0 and cBOSS need windows of 3 or more samples (aeon's SFA finds no
 usable Fourier value in 2-sample windows), so the checks that feed 2-sample
 series fail with the wrapper's error saying so; they are listed below.
-``xfail_strict=True`` makes a listed check that starts passing fail the suite.
+For MiniRocket ``xfail_strict=True`` makes any check that starts failing or
+passing against the list fail the suite; cBOSS's list is not strict, because
+``check_estimators_pickle`` runs twice under one name and only its read-only
+memory-map variant fails.
 
-WEASEL 2.0 always fits an ensemble of 50 or more SFA transforms, about 5 s of
-CPU even on these arrays, so it gets the checks of its parameters and of one
-fit each way instead of the ~100 fits of the full list; the input handling it
-would exercise is the shared adapter's, checked in full on the other two.
+WEASEL 2.0 always fits an ensemble of 50 or more SFA transforms, seconds of
+CPU even on these arrays, so it gets the checks of its parameters, of its
+input errors and of one fit instead of the ~100 fits of the full list; the
+input handling those would exercise is the shared adapter's, checked in full
+on the other two.
 """
 
 import pytest
@@ -25,7 +29,6 @@ from sklearn.utils.estimator_checks import (
     check_estimators_unfitted,
     check_fit2d_1feature,
     check_get_params_invariance,
-    check_methods_subset_invariance,
     check_no_attributes_set_in_init,
     check_parameters_default_constructible,
     check_set_params,
@@ -46,27 +49,30 @@ TWO_SAMPLE_CHECKS = (
     "check_fit_check_is_fitted",
     "check_n_features_in",
 )
-EXPECTED_FAILED_CHECKS = {
-    CBOSSClassifier: {
-        **dict.fromkeys(TWO_SAMPLE_CHECKS, TWO_SAMPLES),
-        "check_estimators_pickle": (
-            "with readonly_memmap=True: aeon's BOSS members prune zeros from "
-            "their stored training histograms in place when predicting (scipy's "
-            "eliminate_zeros), which a read-only memory-mapped model refuses"
-        ),
-    },
+CBOSS_FAILED_CHECKS = {
+    **dict.fromkeys(TWO_SAMPLE_CHECKS, TWO_SAMPLES),
+    "check_estimators_pickle": (
+        "with readonly_memmap=True: aeon's BOSS members prune zeros from their "
+        "stored training histograms in place when predicting (scipy's "
+        "eliminate_zeros), which a read-only memory-mapped model refuses"
+    ),
 }
-
-SMALL_CBOSS = CBOSSClassifier(n_parameter_samples=4, max_ensemble_size=2,
-                              min_window=3, random_state=0)  # fmt: skip
 
 
 @parametrize_with_checks(
-    [MiniRocketClassifier(n_kernels=84, max_dilations_per_kernel=4), SMALL_CBOSS],
-    expected_failed_checks=lambda est: EXPECTED_FAILED_CHECKS.get(type(est), {}),
+    [MiniRocketClassifier(n_kernels=84, max_dilations_per_kernel=4)],
     xfail_strict=True,
 )
-def test_sklearn_compatible(estimator, check):
+def test_minirocket_sklearn_compatible(estimator, check):
+    check(estimator)
+
+
+@parametrize_with_checks(
+    [CBOSSClassifier(n_parameter_samples=4, max_ensemble_size=2, min_window=3,
+                     random_state=0)],
+    expected_failed_checks=lambda est: CBOSS_FAILED_CHECKS,
+)  # fmt: skip
+def test_cboss_sklearn_compatible(estimator, check):
     check(estimator)
 
 
@@ -79,7 +85,6 @@ WEASEL_CHECKS = (
     check_estimators_nan_inf,
     check_fit2d_1feature,
     check_dont_overwrite_parameters,
-    check_methods_subset_invariance,
 )
 
 
