@@ -9,6 +9,7 @@ the package's own tests against the installed copy.
 """
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -154,7 +155,8 @@ def _own_tests_pass(plugin):
         cwd=source, env=env, capture_output=True, text=True, check=False,
     )  # fmt: skip
     assert done.returncode == 0, done.stdout + done.stderr
-    assert " passed" in done.stdout and "failed" not in done.stdout
+    assert " passed" in done.stdout
+    assert not re.search(r"\b\d+ failed", done.stdout), done.stdout  # xfailed is fine
 
 
 def test_spline_plugin_own_tests_pass(spline_plugin):
