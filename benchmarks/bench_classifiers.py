@@ -30,7 +30,7 @@ machine is shared.
 
 Run::
 
-    .venv/bin/python benchmarks/bench_classifiers.py --quick   # 3 sets, 2 resamples
+    .venv/bin/python benchmarks/bench_classifiers.py --quick   # 3 sets, 2 resamples, ≤ 5 min a pair
     .venv/bin/python benchmarks/bench_classifiers.py           # 9 sets, 5 resamples
     .venv/bin/python benchmarks/bench_classifiers.py --datasets daily GunPoint \
         --classifiers boss-ensemble minirocket --resamples 10
@@ -233,11 +233,13 @@ def main():
     parser.add_argument("--resamples", type=int, help="default 5 (--quick: 2)")
     parser.add_argument("--n-per-class", type=int,
                         help="records per simulated target (default 40, --quick 20)")
-    parser.add_argument("--timeout", type=float, default=1800.0,
-                        help="seconds per (classifier, dataset) process")  # fmt: skip
+    parser.add_argument("--timeout", type=float,
+                        help="seconds per (classifier, dataset) process; default "
+                        "1800 (--quick: 300, a slower pair reports a timeout)")  # fmt: skip
     args = parser.parse_args()
     args.resamples = args.resamples or (2 if args.quick else 5)
     args.n_per_class = args.n_per_class or (20 if args.quick else 40)
+    args.timeout = args.timeout or (300.0 if args.quick else 1800.0)
     if args.worker:
         worker(*args.worker, args.n_per_class, args.resamples)
         return
