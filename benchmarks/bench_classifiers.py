@@ -30,7 +30,7 @@ machine is shared.
 
 Run::
 
-    .venv/bin/python benchmarks/bench_classifiers.py --quick   # 3 sets, 2 resamples, ≤ 5 min a pair
+    .venv/bin/python benchmarks/bench_classifiers.py --quick   # 3 sets, 2 resamples
     .venv/bin/python benchmarks/bench_classifiers.py           # 9 sets, 5 resamples
     .venv/bin/python benchmarks/bench_classifiers.py --datasets daily GunPoint \
         --classifiers boss-ensemble minirocket --resamples 10
@@ -234,8 +234,8 @@ def main():
     parser.add_argument("--n-per-class", type=int,
                         help="records per simulated target (default 40, --quick 20)")
     parser.add_argument("--timeout", type=float,
-                        help="seconds per (classifier, dataset) process; default "
-                        "1800 (--quick: 300, a slower pair reports a timeout)")  # fmt: skip
+                        help="seconds per (classifier, dataset) process; 1800 "
+                        "(--quick: 300); a slower pair reports a timeout")  # fmt: skip
     args = parser.parse_args()
     args.resamples = args.resamples or (2 if args.quick else 5)
     args.n_per_class = args.n_per_class or (20 if args.quick else 40)
