@@ -5,6 +5,7 @@ from scipy import sparse
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted
 
+from pdm2learn.classification._jit import jit
 from pdm2learn.classification._sfa import SFA, check_series, word_strings
 
 __all__ = ["BOSS", "boss_distance"]
@@ -47,19 +48,13 @@ def count_words(words, reduce, vocabulary=None):
         Sorted by column, then row; each (row, column) once.
     counts : ndarray of float64
     """
+    found, rows, columns, counts = count_word_sets(words[None], reduce).triplets(0)
     if vocabulary is None:
-        return count_word_sets(words[None], reduce).triplets(0)
-    n_series = words.shape[0]
-    rows = np.broadcast_to(np.arange(n_series)[:, None], words.shape)
-    if reduce:
-        keep = numerosity_reduction(words)
-        words, rows = words[keep], rows[keep]
-    else:
-        words, rows = words.ravel(), rows.ravel()
-    columns = np.minimum(np.searchsorted(vocabulary, words), vocabulary.size - 1)
-    known = vocabulary[columns] == words
-    keys, counts = unique_counts(columns[known] * n_series + rows[known])
-    return vocabulary, keys % n_series, keys // n_series, counts
+        return found, rows, columns, counts
+    # Both sorted: each word found is looked up once, and the columns stay sorted.
+    position = np.minimum(np.searchsorted(vocabulary, found), vocabulary.size - 1)
+    keep = (vocabulary[position] == found)[columns]
+    return vocabulary, rows[keep], position[columns[keep]], counts[keep]
 
 
 class SetCounts:
@@ -95,7 +90,13 @@ class SetCounts:
 
 
 def count_word_sets(word_sets, reduce=True):
-    """Word counts of several word sets of the same series, in one sort.
+    """Word counts of several word sets of the same series, one sort per set.
+
+    Each window becomes one integer key, its word in the high bits and its
+    (series, window) position in the low ones; sorting a set's keys groups
+    its windows by word, then series, then position, and one compiled pass
+    over them counts the bags (with ``reduce``, only the windows that
+    :func:`numerosity_reduction` keeps).
 
     Parameters
     ----------
@@ -108,19 +109,49 @@ def count_word_sets(word_sets, reduce=True):
     -------
     counts : SetCounts
     """
-    n_sets, n_series, _ = word_sets.shape
-    ids, lookup = _word_ids(word_sets, n_sets * n_series)
-    top = int(ids.max()) + 1 if ids.size else 1
-    # (set, word, series) keys: one sort gives every set's vocabulary and counts.
-    keys = (np.arange(n_sets)[:, None, None] * top + ids) * n_series
-    keys += np.arange(n_series)[None, :, None]
-    keys, counts = unique_counts(keys[numerosity_reduction(word_sets)] if reduce
-                                 else keys.ravel())  # fmt: skip
-    groups, rows = np.divmod(keys, n_series)
-    sets, words = np.divmod(groups, top)
+    n_sets, n_series, n_windows = word_sets.shape
+    window_bits = max(int(n_windows - 1).bit_length(), 1)
+    position_bits = window_bits + max(int(n_series - 1).bit_length(), 1)
+    ids, lookup = _word_ids(word_sets, 1 << position_bits)
+    positions = (np.arange(n_series)[:, None] << window_bits) + np.arange(n_windows)
+    keys = np.sort(((ids << position_bits) | positions).reshape(n_sets, -1), axis=1)
+    keep = (numerosity_reduction(word_sets) if reduce
+            else np.ones(word_sets.shape, dtype=bool))  # fmt: skip
+    sets, words, rows, counts = _count_sorted(keys, keep, position_bits, window_bits)
     if lookup is not None:
         words = lookup[words]
     return SetCounts(sets, words, rows, counts, n_sets, n_series)
+
+
+@jit
+def _count_sorted(keys, keep, position_bits, window_bits):
+    """(set, word, series, count) of each bag entry, from each set's sorted keys.
+
+    Only the windows marked in ``keep`` (n_sets, n_series, n_windows) count.
+    """
+    n_sets, n_keys = keys.shape
+    sets = np.empty(n_sets * n_keys, dtype=np.intp)
+    words = np.empty(n_sets * n_keys, dtype=np.int64)
+    rows = np.empty(n_sets * n_keys, dtype=np.intp)
+    counts = np.empty(n_sets * n_keys)
+    window_mask = (1 << window_bits) - 1
+    row_mask = (1 << (position_bits - window_bits)) - 1
+    m = 0
+    for k in range(n_sets):
+        last_word, last_row = -1, -1
+        for key in keys[k]:
+            word = key >> position_bits
+            row = (key >> window_bits) & row_mask
+            t = key & window_mask
+            if not keep[k, row, t]:
+                continue
+            if word == last_word and row == last_row:
+                counts[m - 1] += 1.0
+            else:
+                sets[m], words[m], rows[m], counts[m] = k, word, row, 1.0
+                last_word, last_row = word, row
+                m += 1
+    return sets[:m], words[:m], rows[:m], counts[:m]
 
 
 def _word_ids(words, n_keys):
@@ -144,14 +175,6 @@ def starts(ordered):
     return first
 
 
-def unique_counts(keys):
-    """``np.unique(keys, return_counts=True)``, counts as float64."""
-    keys = np.sort(keys)
-    first = np.flatnonzero(starts(keys))
-    counts = np.diff(first, append=keys.size).astype(np.float64)
-    return keys[first], counts
-
-
 def bag_of_words(words, reduce, vocabulary=None):
     """Histograms of word codes (see :func:`count_words`).
 
@@ -167,70 +190,34 @@ def bag_of_words(words, reduce, vocabulary=None):
     return vocabulary, histograms
 
 
-# Blocks with fewer entries are multiplied dense (BLAS); larger ones sparse,
-# whose cost grows with the shared words only.
-_DENSE_ENTRIES = 1 << 18
-
-
-def _dense_terms(query, reference):
-    """:func:`_terms` of two dense blocks (BLAS products)."""
-    present = (query > 0).astype(np.float64)
-    cross = query @ reference.T
-    return present @ (reference * reference).T - 2.0 * cross, cross
-
-
-def _terms(query, reference):
-    """``Σ_{a>0} b² − 2 a·b`` between the rows of two csr histogram blocks.
-
-    Returns the terms and ``a·b`` (zero exactly when the two share no word).
-    """
-    if max(query.shape[0], reference.shape[0]) * query.shape[1] <= _DENSE_ENTRIES:
-        return _dense_terms(query.toarray(), reference.toarray())
-    present = query.copy()
-    present.data = np.ones_like(present.data)
-    squared = reference.multiply(reference).tocsr()
-    cross = (query @ reference.T).toarray()
-    return (present @ squared.T).toarray() - 2.0 * cross, cross
-
-
-def _block(rows, columns, counts, n_rows):
-    """Histogram block of the (row, column, count) triplets, sorted by column.
-
-    The columns used are renumbered 0, 1, … in their order; the block is a
-    dense ndarray when small (see ``_DENSE_ENTRIES``), else csr.
-    """
-    new = np.empty(columns.size, dtype=bool)
-    new[:1] = True
-    np.not_equal(columns[1:], columns[:-1], out=new[1:])
-    block_columns = np.cumsum(new) - 1
-    n_columns = int(block_columns[-1]) + 1 if columns.size else 0
-    if n_rows * n_columns <= _DENSE_ENTRIES:
-        block = np.zeros((n_rows, n_columns))
-        block[rows, block_columns] = counts
-        return block, columns[new]
-    block = sparse.csr_matrix((counts, (rows, block_columns)),
-                              shape=(n_rows, n_columns))  # fmt: skip
-    return block, columns[new]
-
-
 def query_distances(rows, columns, counts, n_queries, reference):
     """BOSS distances from query triplets to reference histograms (csr).
 
-    Only the query's words count, so only the reference columns that some
-    query uses are read. The triplets are sorted by column (as
-    :func:`count_words` returns them). Returns the distances and whether
-    query and reference share a word (as :func:`~._leave_one_out.set_distances`).
+    Only the query's words count, so only the reference series having one of
+    them are visited, word by word (the reference's csc columns):
+    ``d(a, b) = Σa² + Σ_{w: a(w)>0, b(w)>0} b(w)·(b(w) − 2a(w))``, exact in
+    whole numbers. The triplets are sorted by column (as :func:`count_words`
+    returns them). Returns the distances and whether query and reference
+    share a word (as :func:`~._leave_one_out.set_distances`).
     """
     own = np.bincount(rows, weights=counts**2, minlength=n_queries)
-    block, used = _block(rows, columns, counts, n_queries)
-    reference = reference[:, used]
-    if isinstance(block, np.ndarray) and (
-        reference.shape[0] * used.size <= _DENSE_ENTRIES
-    ):
-        terms, cross = _dense_terms(block, reference.toarray())
-    else:
-        terms, cross = _terms(sparse.csr_matrix(block), reference)
-    return own[:, None] + terms, cross > 0
+    by_word = reference.tocsc()
+    distances = np.repeat(own[:, None], reference.shape[0], axis=1)
+    shared = np.zeros(distances.shape, dtype=bool)
+    _add_query_words(rows, columns, counts, by_word.indptr, by_word.indices,
+                     by_word.data, distances, shared)  # fmt: skip
+    return distances, shared
+
+
+@jit
+def _add_query_words(rows, columns, counts, indptr, indices, data, distances,
+                     shared):  # fmt: skip
+    for t in range(rows.size):
+        q, a = rows[t], counts[t]
+        for p in range(indptr[columns[t]], indptr[columns[t] + 1]):
+            b = data[p]
+            distances[q, indices[p]] += b * (b - 2.0 * a)
+            shared[q, indices[p]] = True
 
 
 def nearest(distances, priority, shared=None):
@@ -252,11 +239,34 @@ def nearest(distances, priority, shared=None):
     -------
     found : ndarray of shape (..., n_queries)
     """
-    if shared is not None:
-        distances = np.where(shared | ~shared.any(axis=-1, keepdims=True),
-                             distances, np.inf)  # fmt: skip
-    best = distances.min(axis=-1, keepdims=True)
-    return np.where(distances == best, priority, -1).argmax(axis=-1)
+    n_references = distances.shape[-1]
+    flat = np.ascontiguousarray(distances, dtype=np.float64).reshape(-1, n_references)
+    if shared is None:
+        shared = np.ones(flat.shape, dtype=bool)
+    found = _nearest_rows(flat, np.asarray(priority, dtype=np.int64),
+                          np.ascontiguousarray(shared).reshape(flat.shape))  # fmt: skip
+    return found.reshape(distances.shape[:-1])
+
+
+@jit
+def _nearest_rows(distances, priority, shared):
+    """Row by row: the least distance among the references sharing a word
+    (all if none shares one), the highest priority among equals."""
+    found = np.zeros(distances.shape[0], dtype=np.int64)
+    for q in range(distances.shape[0]):
+        anyone = False
+        for j in range(distances.shape[1]):
+            if shared[q, j]:
+                anyone = True
+                break
+        best, rank = np.inf, -1
+        for j in range(distances.shape[1]):
+            if anyone and not shared[q, j]:
+                continue
+            d = distances[q, j]
+            if d < best or (d == best and priority[j] > rank):
+                best, rank, found[q] = d, priority[j], j
+    return found
 
 
 def boss_distance(A, B):

@@ -17,9 +17,8 @@ from pdm2learn.classification._boss import (
 from pdm2learn.classification._leave_one_out import leave_one_out_accuracy
 from pdm2learn.classification._sfa import (
     check_series,
+    coefficient_codes,
     n_coefficients,
-    select_values,
-    value_codes,
     window_coefficients,
 )
 
@@ -135,10 +134,11 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
 
     def _words_of(self, coefficients):
         """SFA words from :func:`window_coefficients` of the series."""
-        values = select_values(coefficients, self.word_length, self.norm_mean)
         length = self.word_length
-        codes = value_codes(values, self.boss_.sfa_.breakpoints_,
-                            self.alphabet_size, [length])  # fmt: skip
+        codes = coefficient_codes(
+            coefficients, self.boss_.sfa_.breakpoints_, self.alphabet_size,
+            [length], self.norm_mean,
+        )  # fmt: skip
         return codes[length]
 
     def leave_one_out_score(self, X):

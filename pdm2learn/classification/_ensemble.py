@@ -18,11 +18,10 @@ from pdm2learn.classification._sfa import (
     SFA,
     check_series,
     check_word,
-    learn_breakpoints,
+    coefficient_breakpoints,
+    coefficient_codes,
     n_coefficients,
     n_fourier_values,
-    select_values,
-    value_codes,
     window_coefficients,
 )
 
@@ -79,12 +78,13 @@ def _search_window(X, y_index, priority, window, norm_options, word_lengths,
     coefficients = window_coefficients(X, window, need)
     breakpoints, word_sets, labels = [], [], []
     for norm_index, norm in enumerate(norm_options):
-        values = select_values(coefficients, lengths[norm_index][-1], norm)
-        breakpoints.append(learn_breakpoints(values, window, alphabet_size))
-        codes = value_codes(values, breakpoints[-1], alphabet_size, lengths[norm_index])
+        breakpoints.append(coefficient_breakpoints(
+            coefficients, lengths[norm_index][-1], norm, alphabet_size))
+        codes = coefficient_codes(coefficients, breakpoints[-1], alphabet_size,
+                                  lengths[norm_index], norm)  # fmt: skip
         word_sets += [codes[length] for length in lengths[norm_index]]
         labels += [(norm_index, length) for length in lengths[norm_index]]
-    del coefficients, values
+    del coefficients
     options = [
         [k for k, label in enumerate(labels) if label[0] == norm_index]
         for norm_index in range(len(norm_options))

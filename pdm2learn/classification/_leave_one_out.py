@@ -1,26 +1,27 @@
 """Leave-one-out 1-NN with the BOSS distance, for many word sets at once.
 
 The ensemble's search scores every word length and normalisation option of a
-window length on the same training series. Their bags are counted in one sort
-and their distance matrices come from one batched product, so the work is a
-few large array operations: fast on one core, and long enough between
-Python steps for threads to share two cores (one small operation per word
-set leaves the threads queueing for the GIL).
+window length on the same training series. Their bags are counted together
+(:func:`~._boss.count_word_sets`) and their distance matrices filled in one
+compiled pass over the words, each word visiting only the pairs of series
+that have it; the words that most series share go to batched BLAS products
+instead.
 """
 
 import numpy as np
-from scipy import sparse
 
 from pdm2learn.classification._boss import count_word_sets, nearest, starts
+from pdm2learn.classification._jit import jit
 
 __all__ = ["leave_one_out", "leave_one_out_accuracy", "set_distances"]
 
-# A word that k series share costs ~k² multiply-adds in a sparse product and
-# n_series² in a dense one, where BLAS does each ~100x faster: words shared by
-# at least this fraction of the series are multiplied dense, rarer ones sparse.
-_DENSE_FRACTION = 0.1
-# Unless the sparse product would do fewer multiply-adds than this: then its
-# fixed cost (building the matrices) is the larger one, and all go dense.
+# A word that k series share costs k² multiply-adds in the compiled loop and
+# n_series² in a dense product, where BLAS (float32) does each ~10x faster:
+# words shared by at least this fraction of the series are multiplied dense.
+_DENSE_FRACTION = 0.3
+# Unless the loop would spend fewer multiply-adds than this on those words:
+# then the dense product's set-up (its blocks) costs more, and they stay in
+# the loop.
 _SPARSE_MIN = 1 << 17
 # At most this many entries in the dense blocks (memory); past it only the
 # most shared words are dense.
@@ -31,11 +32,10 @@ def set_distances(bags):
     """BOSS distances between the series of each set, and their shared words.
 
     Off the diagonal, exactly ``boss_distance`` of each set's histograms with
-    themselves. A word only one series has adds the same amount to all of
-    that series' distances to the others (its squared count), so only the
-    words shared by two or more series enter the products:
-    ``d(a, b) = Σa² + Σ_{a>0} b² − 2 a·b``. The diagonal is therefore not the
-    self-distance 0 (leave-one-out masks it).
+    themselves, in whole numbers: ``d(a, b) = Σa² + Σ_{w: a(w)>0, b(w)>0}
+    b(w)·(b(w) − 2a(w))``, so a word adds to the pairs of series having it
+    only (a word only one series has adds to its ``Σa²``). The diagonal is
+    therefore not the self-distance 0 (leave-one-out masks it).
 
     Parameters
     ----------
@@ -48,33 +48,27 @@ def set_distances(bags):
         Whether the two series have a word in common.
     """
     n_sets, n_series = bags.n_sets, bags.n_series
-    own = np.bincount(
-        bags.sets * n_series + bags.rows,
-        weights=bags.counts**2,
-        minlength=n_sets * n_series,
-    ).reshape(n_sets, n_series)
     word_start = starts(bags.words) | starts(bags.sets)
-    word = np.cumsum(word_start) - 1
-    sharing = np.bincount(word)  # series having each (set, word)
-    dense_from = _dense_threshold(sharing, bags.sets[word_start], n_sets, n_series)
-    cross = np.zeros((n_sets, n_series, n_series))
-    other = np.zeros_like(cross)
-    for part, multiply in (
-        (sharing[word] >= dense_from, _dense_products),
-        ((sharing[word] >= 2) & (sharing[word] < dense_from), _sparse_products),
-    ):
-        if part.any():
-            multiply(bags.sets[part], bags.rows[part], bags.counts[part],
-                     word_start[part], cross, other)  # fmt: skip
-    return own[:, :, None] + other - 2.0 * cross, cross > 0
+    begin = np.flatnonzero(word_start)
+    sharing = np.diff(begin, append=word_start.size)  # series having each word
+    dense = sharing >= _dense_threshold(sharing, bags.sets[begin], n_sets, n_series)
+    distances = np.zeros((n_sets, n_series, n_series))
+    shared = np.zeros(distances.shape, dtype=bool)
+    if dense.any():
+        part = np.repeat(dense, sharing)
+        _dense_products(bags.sets[part], bags.rows[part], bags.counts[part],
+                        word_start[part], distances, shared)  # fmt: skip
+    _add_words(bags.sets, bags.rows, bags.counts, begin, sharing, dense, distances,
+               shared)  # fmt: skip
+    return distances, shared
 
 
 def _dense_threshold(sharing, word_sets, n_sets, n_series):
     """Fewest series sharing a word for its dense product (see above)."""
     threshold = max(2, int(np.ceil(_DENSE_FRACTION * n_series)))
-    rare = sharing[(sharing >= 2) & (sharing < threshold)]
-    if np.sum(rare.astype(np.float64) ** 2) < _SPARSE_MIN:
-        threshold = 2
+    common = sharing[sharing >= threshold]
+    if np.sum(common.astype(np.float64) ** 2) < _SPARSE_MIN:
+        return n_series + 1
     while True:
         width = np.bincount(word_sets[sharing >= threshold], minlength=n_sets)
         if n_sets * n_series * int(width.max(initial=0)) <= _DENSE_ENTRIES:
@@ -82,13 +76,13 @@ def _dense_threshold(sharing, word_sets, n_sets, n_series):
         threshold *= 2
 
 
-def _dense_products(sets, rows, counts, word_start, cross, other):
-    """Add ``a·b`` and ``Σ_{a>0} b²`` over these words, by batched BLAS products.
+def _dense_products(sets, rows, counts, word_start, distances, shared):
+    """Add ``Σ_{a>0} b² − 2 a·b`` over these words, by batched BLAS products.
 
     The triplets are sorted by (set, word, series); ``word_start`` marks the
-    first of each word.
+    first of each word. Marks the pairs with ``a·b > 0`` in ``shared``.
     """
-    n_sets, n_series, _ = cross.shape
+    n_sets, n_series, _ = distances.shape
     column = np.cumsum(word_start) - 1
     column -= column[np.searchsorted(sets, sets)]  # from 0 within each set
     # Every term and partial sum is a whole number at most (a series' word
@@ -99,27 +93,31 @@ def _dense_products(sets, rows, counts, word_start, cross, other):
     block[sets, rows, column] = counts
     present = np.zeros_like(block)
     present[sets, rows, column] = 1.0
-    cross += block @ block.transpose(0, 2, 1)
-    other += present @ (block * block).transpose(0, 2, 1)
+    cross = block @ block.transpose(0, 2, 1)
+    shared |= cross > 0
+    distances += present @ (block * block).transpose(0, 2, 1)
+    distances -= 2.0 * cross.astype(np.float64)
 
 
-def _sparse_products(sets, rows, counts, word_start, cross, other):
-    """:func:`_dense_products` by one block-diagonal sparse product.
-
-    Each set's rows use its own columns only, so the product's off-diagonal
-    blocks are empty.
-    """
-    n_sets, n_series, _ = cross.shape
-    shape = (n_sets * n_series, int(np.count_nonzero(word_start)))
-    index = (sets * n_series + rows, np.cumsum(word_start) - 1)
-    block = sparse.csr_matrix((counts, index), shape=shape)
-    present = sparse.csr_matrix((np.ones_like(counts), index), shape=shape)
-    for out, product in ((cross, block @ block.T),
-                         (other, present @ block.multiply(block).T)):  # fmt: skip
-        product = product.tocoo()
-        out.reshape(n_sets * n_series, n_series)[
-            product.row, product.col % n_series
-        ] += product.data
+@jit
+def _add_words(sets, rows, counts, begin, sharing, dense, distances, shared):
+    """Each series' ``Σa²``, and the pair terms of the words not in ``dense``."""
+    own = np.zeros(distances.shape[:2])
+    for w in range(begin.size):
+        low, high = begin[w], begin[w] + sharing[w]
+        s = sets[low]
+        for x in range(low, high):
+            i, a = rows[x], counts[x]
+            own[s, i] += a * a
+            if dense[w]:
+                continue
+            for y in range(low, high):
+                b = counts[y]
+                distances[s, i, rows[y]] += b * (b - 2.0 * a)
+                shared[s, i, rows[y]] = True
+    for s in range(distances.shape[0]):
+        for i in range(distances.shape[1]):
+            distances[s, i, :] += own[s, i]
 
 
 def leave_one_out(word_sets, priority):

@@ -7,6 +7,7 @@ from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from pdm2learn._validation import check_magnitude, squeeze_channel
+from pdm2learn.classification._jit import jit
 
 __all__ = ["SFA"]
 
@@ -144,28 +145,45 @@ def window_coefficients(X, window, n_coefs):
     x = np.asarray(X, dtype=np.float64)
     offset = x.mean(axis=1, keepdims=True)
     x = x - offset  # conditions the cumulative sums
-    n_series, n = x.shape
-    n_windows = n - window + 1
-    ks = np.arange(n_coefs)
+    n = x.shape[1]
     # Phases from the exact integer (j·k mod w), so large j lose no precision.
-    turns = (np.arange(n)[:, None] * ks[None, :]) % window
+    turns = (np.arange(n)[:, None] * np.arange(n_coefs)[None, :]) % window
     phase = np.exp(-2j * np.pi * turns / window)  # (n, K)
-    cum = np.zeros((n_series, n + 1, ks.size), dtype=np.complex128)
-    np.cumsum(x[:, :, None] * phase[None], axis=1, out=cum[:, 1:])
-    coefs = cum[:, window:] - cum[:, :n_windows]
-    del cum
-    coefs *= np.conj(phase[:n_windows])[None]
-    # Rolling standard deviation from cumulative sums of x and x².
-    c1 = np.zeros((n_series, n + 1))
-    c2 = np.zeros((n_series, n + 1))
-    np.cumsum(x, axis=1, out=c1[:, 1:])
-    np.cumsum(x * x, axis=1, out=c2[:, 1:])
-    mean = (c1[:, window:] - c1[:, :n_windows]) / window
-    var = (c2[:, window:] - c2[:, :n_windows]) / window - mean**2
-    std = np.sqrt(np.maximum(var, 0.0))
+    coefs, std = _sliding_coefficients(x, phase, window)
     scale = np.abs(x).max(axis=1, keepdims=True)
     std[std <= _FLAT * scale] = 1.0
     return coefs, std, offset, window
+
+
+@jit
+def _sliding_coefficients(x, phase, window):
+    """Coefficients and standard deviations of the windows, from running sums.
+
+    ``Y`` runs over ``x_j·phase_jk``; window s gets ``(Y_{s+w} − Y_s)·conj(phase_sk)``
+    and its variance ``(Σx²)/w − mean²`` from running sums of x and x².
+    """
+    n_series, n = x.shape
+    n_windows, n_coefs = n - window + 1, phase.shape[1]
+    coefs = np.empty((n_series, n_windows, n_coefs), dtype=np.complex128)
+    std = np.empty((n_series, n_windows))
+    running = np.zeros((n + 1, n_coefs), dtype=np.complex128)
+    sums = np.zeros((n + 1, 2))
+    for s in range(n_series):
+        for j in range(n):
+            value = x[s, j]
+            for k in range(n_coefs):
+                running[j + 1, k] = running[j, k] + value * phase[j, k]
+            sums[j + 1, 0] = sums[j, 0] + value
+            sums[j + 1, 1] = sums[j, 1] + value * value
+        for t in range(n_windows):
+            for k in range(n_coefs):
+                coefs[s, t, k] = (running[t + window, k] - running[t, k]) * (
+                    phase[t, k].conjugate()
+                )
+            mean = (sums[t + window, 0] - sums[t, 0]) / window
+            var = (sums[t + window, 1] - sums[t, 1]) / window - mean * mean
+            std[s, t] = np.sqrt(max(var, 0.0))
+    return coefs, std
 
 
 def select_values(coefficients, n_values, norm_mean):
@@ -217,8 +235,27 @@ def learn_breakpoints(values, window, alphabet_size):
     breakpoints : ndarray of shape (n_values, alphabet_size - 1)
         In the units of ``values`` (the rounding is undone).
     """
+    return equi_depth(values[:, ::window], window, alphabet_size)
+
+
+def coefficient_breakpoints(coefficients, n_values, norm_mean, alphabet_size):
+    """:func:`learn_breakpoints` of :func:`select_values` of the coefficients.
+
+    Only the disjoint windows' values are formed.
+    """
+    coefs, std, offset, window = coefficients
+    disjoint = (coefs[:, ::window], std[:, ::window], offset, window)
+    return equi_depth(select_values(disjoint, n_values, norm_mean), window,
+                      alphabet_size)  # fmt: skip
+
+
+def equi_depth(disjoint, window, alphabet_size):
+    """:func:`learn_breakpoints` from the values of the disjoint windows only.
+
+    ``disjoint`` has shape (n_series, n_disjoint_windows, n_values).
+    """
     root = np.sqrt(window)
-    flat = values[:, ::window].reshape(-1, values.shape[-1])
+    flat = disjoint.reshape(-1, disjoint.shape[-1])
     ordered = np.sort(np.round(flat / root * 100.0) / 100.0, axis=0)
     n, n_positions = ordered.shape
     breakpoints = np.full((n_positions, alphabet_size - 1), np.inf)
@@ -253,13 +290,81 @@ def symbolize(values, breakpoints, dtype=np.int64):
 def value_codes(values, breakpoints, alphabet_size, lengths):
     """``word_codes(symbolize(values, breakpoints), alphabet_size, lengths)``.
 
-    Only the positions of the longest word are symbolised, into the narrowest
-    integer that holds a symbol (less memory traffic).
+    Parameters
+    ----------
+    values : ndarray of shape (n_series, n_windows, n_values)
+    breakpoints : ndarray of shape (n_values, alphabet_size - 1)
+    alphabet_size : int
+    lengths : list of int
+        Word lengths, at most ``n_values``.
+
+    Returns
+    -------
+    codes : dict
+        ``{l: ndarray of int64}``, as :func:`word_codes`.
     """
     longest = max(lengths)
-    symbols = symbolize(values[..., :longest], breakpoints[:longest],
-                        dtype=np.min_scalar_type(alphabet_size))  # fmt: skip
-    return word_codes(symbols, alphabet_size, lengths)
+    values = np.asarray(values, dtype=np.float64)[..., :longest]
+    code = _codes(values, np.ones(values.shape[:2]), np.zeros(values.shape[0]), False,
+                  0.0, breakpoints[:longest], alphabet_size)  # fmt: skip
+    return _prefixes(code, alphabet_size, longest, lengths)
+
+
+def coefficient_codes(coefficients, breakpoints, alphabet_size, lengths, norm_mean):
+    """``value_codes(select_values(coefficients, …), …)`` in one pass.
+
+    The Fourier values are formed, window by window, as :func:`select_values`
+    forms them and symbolised at once: no array of values is stored.
+    """
+    coefs, std, offset, window = coefficients
+    longest = max(lengths)
+    k0 = int(bool(norm_mean))
+    if n_coefficients(longest, norm_mean) > coefs.shape[-1]:
+        raise ValueError(f"{longest} values need more than {coefs.shape[-1]} "
+                         "coefficients.")  # fmt: skip
+    parts = coefs.view(np.float64)[:, :, 2 * k0 : 2 * k0 + longest]
+    # The DC term of the raw window: the centring must be undone.
+    shift = np.zeros(offset.shape[0]) if norm_mean else window * offset[:, 0]
+    code = _codes(parts, std, shift, True, _ZERO * np.sqrt(window),
+                  breakpoints[:longest], alphabet_size)  # fmt: skip
+    return _prefixes(code, alphabet_size, longest, lengths)
+
+
+@jit
+def _codes(parts, scale, shift, conjugate, zero, breakpoints, alphabet_size):
+    """Word code of each window from its Fourier parts.
+
+    Value p of window (s, t) is ``(parts[s, t, p] + shift[s]·[p = 0]) /
+    scale[s, t]``, negated at odd p if ``conjugate``, 0 if below ``zero`` in
+    magnitude (the steps of :func:`select_values`); its symbol is the number
+    of its breakpoints ≤ it, and the code reads the symbols in base
+    ``alphabet_size``, the first most significant.
+    """
+    n_series, n_windows, n_values = parts.shape
+    codes = np.empty((n_series, n_windows), dtype=np.int64)
+    for s in range(n_series):
+        for t in range(n_windows):
+            code = 0
+            for p in range(n_values):
+                value = parts[s, t, p]
+                if p == 0:
+                    value = value + shift[s]
+                value = value / scale[s, t]
+                if conjugate and p % 2 == 1:
+                    value = -value
+                if abs(value) < zero:
+                    value = 0.0
+                symbol = 0
+                for edge in breakpoints[p]:
+                    symbol += value >= edge
+                code = code * alphabet_size + symbol
+            codes[s, t] = code
+    return codes
+
+
+def _prefixes(code, alphabet_size, longest, lengths):
+    """Codes of the shorter words: a prefix is an integer division."""
+    return {length: code // alphabet_size ** (longest - length) for length in lengths}
 
 
 def word_codes(symbols, alphabet_size, lengths):
@@ -360,11 +465,15 @@ class SFA(TransformerMixin, BaseEstimator):
         self.window_size_ = resolve_window(self.window_size, X.shape[1])
         check_word(self.word_length, self.alphabet_size, self.window_size_,
                    self.norm_mean)  # fmt: skip
-        values = fourier_values(X, self.window_size_, self.word_length, self.norm_mean)
-        self.breakpoints_ = learn_breakpoints(
-            values, self.window_size_, self.alphabet_size
-        )
+        self.breakpoints_ = coefficient_breakpoints(
+            self._coefficients(X), self.word_length, self.norm_mean,
+            self.alphabet_size,
+        )  # fmt: skip
         return self
+
+    def _coefficients(self, X):
+        return window_coefficients(X, self.window_size_,
+                                   n_coefficients(self.word_length, self.norm_mean))
 
     def symbols(self, X):
         """Symbols of every window, shape (n_series, n_windows, word_length).
@@ -398,10 +507,12 @@ class SFA(TransformerMixin, BaseEstimator):
             symbol most significant (e.g. with 4 letters "bad" = 1·16 + 0·4 + 3).
             :func:`word_strings` turns them into letters.
         """
-        symbols = self.symbols(X)
-        return word_codes(symbols, self.alphabet_size, [self.word_length])[
-            self.word_length
-        ]
+        check_is_fitted(self)
+        X = check_series(self, X, reset=False)
+        codes = coefficient_codes(self._coefficients(X), self.breakpoints_,
+                                  self.alphabet_size, [self.word_length],
+                                  self.norm_mean)  # fmt: skip
+        return codes[self.word_length]
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
