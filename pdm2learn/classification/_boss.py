@@ -90,13 +90,12 @@ class SetCounts:
 
 
 def count_word_sets(word_sets, reduce=True):
-    """Word counts of several word sets of the same series, one sort per set.
+    """Word counts of several word sets of the same series, in one sort.
 
-    Each window becomes one integer key, its word in the high bits and its
-    (series, window) position in the low ones; sorting a set's keys groups
-    its windows by word, then series, then position, and one compiled pass
-    over them counts the bags (with ``reduce``, only the windows that
-    :func:`numerosity_reduction` keeps).
+    Each window counted (with ``reduce``, those :func:`numerosity_reduction`
+    keeps) becomes one integer key, its set, word and series in separate
+    bits; the sorted keys are grouped by (set, word, series), and one compiled
+    pass counts the runs of equal keys.
 
     Parameters
     ----------
@@ -109,49 +108,41 @@ def count_word_sets(word_sets, reduce=True):
     -------
     counts : SetCounts
     """
-    n_sets, n_series, n_windows = word_sets.shape
-    window_bits = max(int(n_windows - 1).bit_length(), 1)
-    position_bits = window_bits + max(int(n_series - 1).bit_length(), 1)
-    ids, lookup = _word_ids(word_sets, 1 << position_bits)
-    positions = (np.arange(n_series)[:, None] << window_bits) + np.arange(n_windows)
-    keys = np.sort(((ids << position_bits) | positions).reshape(n_sets, -1), axis=1)
-    keep = (numerosity_reduction(word_sets) if reduce
-            else np.ones(word_sets.shape, dtype=bool))  # fmt: skip
-    sets, words, rows, counts = _count_sorted(keys, keep, position_bits, window_bits)
+    n_sets, n_series, _ = word_sets.shape
+    row_bits = int(n_series - 1).bit_length()
+    set_bits = int(n_sets - 1).bit_length()
+    # Word bits: the codes' own when set, word and series fit 62 bits, else
+    # their ranks'.
+    ids, lookup = _word_ids(word_sets, 2 << (set_bits + row_bits))
+    word_bits = int(ids.max(initial=0)).bit_length()
+    keys = (np.arange(n_sets)[:, None, None] << (word_bits + row_bits)) | (
+        (ids << row_bits) | np.arange(n_series)[None, :, None]
+    )
+    keys = np.sort(keys[numerosity_reduction(word_sets)] if reduce else keys.ravel())
+    sets, words, rows, counts = _runs(keys, word_bits, row_bits)
     if lookup is not None:
         words = lookup[words]
     return SetCounts(sets, words, rows, counts, n_sets, n_series)
 
 
 @jit
-def _count_sorted(keys, keep, position_bits, window_bits):
-    """(set, word, series, count) of each bag entry, from each set's sorted keys.
-
-    Only the windows marked in ``keep`` (n_sets, n_series, n_windows) count.
-    """
-    n_sets, n_keys = keys.shape
-    sets = np.empty(n_sets * n_keys, dtype=np.intp)
-    words = np.empty(n_sets * n_keys, dtype=np.int64)
-    rows = np.empty(n_sets * n_keys, dtype=np.intp)
-    counts = np.empty(n_sets * n_keys)
-    window_mask = (1 << window_bits) - 1
-    row_mask = (1 << (position_bits - window_bits)) - 1
+def _runs(keys, word_bits, row_bits):
+    """(set, word, series) of each run of equal sorted keys, and its length."""
+    first = np.empty(keys.size, dtype=np.intp)
     m = 0
-    for k in range(n_sets):
-        last_word, last_row = -1, -1
-        for key in keys[k]:
-            word = key >> position_bits
-            row = (key >> window_bits) & row_mask
-            t = key & window_mask
-            if not keep[k, row, t]:
-                continue
-            if word == last_word and row == last_row:
-                counts[m - 1] += 1.0
-            else:
-                sets[m], words[m], rows[m], counts[m] = k, word, row, 1.0
-                last_word, last_row = word, row
-                m += 1
-    return sets[:m], words[:m], rows[:m], counts[:m]
+    for x in range(keys.size):
+        if x == 0 or keys[x] != keys[x - 1]:
+            first[m] = x
+            m += 1
+    unique = keys[first[:m]]
+    counts = np.empty(m)
+    for r in range(m):
+        end = first[r + 1] if r + 1 < m else keys.size
+        counts[r] = end - first[r]
+    rows = (unique & ((1 << row_bits) - 1)).astype(np.intp)
+    words = (unique >> row_bits) & ((1 << word_bits) - 1)
+    sets = (unique >> (word_bits + row_bits)).astype(np.intp)
+    return sets, words, rows, counts
 
 
 def _word_ids(words, n_keys):

@@ -149,37 +149,41 @@ def window_coefficients(X, window, n_coefs):
     # Phases from the exact integer (j·k mod w), so large j lose no precision.
     turns = (np.arange(n)[:, None] * np.arange(n_coefs)[None, :]) % window
     phase = np.exp(-2j * np.pi * turns / window)  # (n, K)
-    coefs, std = _sliding_coefficients(x, phase, window)
+    coefs, std = _sliding_coefficients(x, phase.real.copy(), phase.imag.copy(), window)
     scale = np.abs(x).max(axis=1, keepdims=True)
     std[std <= _FLAT * scale] = 1.0
     return coefs, std, offset, window
 
 
 @jit
-def _sliding_coefficients(x, phase, window):
+def _sliding_coefficients(x, phase_re, phase_im, window):
     """Coefficients and standard deviations of the windows, from running sums.
 
     ``Y`` runs over ``x_j·phase_jk``; window s gets ``(Y_{s+w} − Y_s)·conj(phase_sk)``
-    and its variance ``(Σx²)/w − mean²`` from running sums of x and x².
+    and its variance ``(Σx²)/w − mean²`` from running sums of x and x². In
+    real arithmetic: x is real, so ``x·phase`` is two products.
     """
     n_series, n = x.shape
-    n_windows, n_coefs = n - window + 1, phase.shape[1]
+    n_windows, n_coefs = n - window + 1, phase_re.shape[1]
     coefs = np.empty((n_series, n_windows, n_coefs), dtype=np.complex128)
     std = np.empty((n_series, n_windows))
-    running = np.zeros((n + 1, n_coefs), dtype=np.complex128)
+    run_re = np.zeros((n + 1, n_coefs))
+    run_im = np.zeros((n + 1, n_coefs))
     sums = np.zeros((n + 1, 2))
     for s in range(n_series):
         for j in range(n):
             value = x[s, j]
             for k in range(n_coefs):
-                running[j + 1, k] = running[j, k] + value * phase[j, k]
+                run_re[j + 1, k] = run_re[j, k] + value * phase_re[j, k]
+                run_im[j + 1, k] = run_im[j, k] + value * phase_im[j, k]
             sums[j + 1, 0] = sums[j, 0] + value
             sums[j + 1, 1] = sums[j, 1] + value * value
         for t in range(n_windows):
             for k in range(n_coefs):
-                coefs[s, t, k] = (running[t + window, k] - running[t, k]) * (
-                    phase[t, k].conjugate()
-                )
+                re = run_re[t + window, k] - run_re[t, k]
+                im = run_im[t + window, k] - run_im[t, k]
+                c, d = phase_re[t, k], phase_im[t, k]
+                coefs[s, t, k] = complex(re * c + im * d, im * c - re * d)
             mean = (sums[t + window, 0] - sums[t, 0]) / window
             var = (sums[t + window, 1] - sums[t, 1]) / window - mean * mean
             std[s, t] = np.sqrt(max(var, 0.0))
@@ -304,9 +308,11 @@ def value_codes(values, breakpoints, alphabet_size, lengths):
         ``{l: ndarray of int64}``, as :func:`word_codes`.
     """
     longest = max(lengths)
-    values = np.asarray(values, dtype=np.float64)[..., :longest]
-    code = _codes(values, np.ones(values.shape[:2]), np.zeros(values.shape[0]), False,
-                  0.0, breakpoints[:longest], alphabet_size)  # fmt: skip
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    edges = np.ascontiguousarray(breakpoints[:longest])
+    code = _codes(values, 0, longest, np.ones(values.shape[:2]),
+                  np.zeros(values.shape[0]), False, 0.0, edges,
+                  alphabet_size)  # fmt: skip
     return _prefixes(code, alphabet_size, longest, lengths)
 
 
@@ -322,43 +328,47 @@ def coefficient_codes(coefficients, breakpoints, alphabet_size, lengths, norm_me
     if n_coefficients(longest, norm_mean) > coefs.shape[-1]:
         raise ValueError(f"{longest} values need more than {coefs.shape[-1]} "
                          "coefficients.")  # fmt: skip
-    parts = coefs.view(np.float64)[:, :, 2 * k0 : 2 * k0 + longest]
+    # Re X_0, Im X_0, Re X_1, … : the memory layout of the complex array.
+    parts = coefs.view(np.float64)
     # The DC term of the raw window: the centring must be undone.
     shift = np.zeros(offset.shape[0]) if norm_mean else window * offset[:, 0]
-    code = _codes(parts, std, shift, True, _ZERO * np.sqrt(window),
-                  breakpoints[:longest], alphabet_size)  # fmt: skip
+    edges = np.ascontiguousarray(breakpoints[:longest])
+    code = _codes(parts, 2 * k0, longest, std, shift, True, _ZERO * np.sqrt(window),
+                  edges, alphabet_size)  # fmt: skip
     return _prefixes(code, alphabet_size, longest, lengths)
 
 
 @jit
-def _codes(parts, scale, shift, conjugate, zero, breakpoints, alphabet_size):
+def _codes(parts, first, n_values, scale, shift, conjugate, zero, breakpoints,
+           alphabet_size):  # fmt: skip
     """Word code of each window from its Fourier parts.
 
-    Value p of window (s, t) is ``(parts[s, t, p] + shift[s]·[p = 0]) /
-    scale[s, t]``, negated at odd p if ``conjugate``, 0 if below ``zero`` in
-    magnitude (the steps of :func:`select_values`); its symbol is the number
+    Value p < ``n_values`` of window (s, t) is ``(parts[s, t, first + p] +
+    shift[s]·[p = 0]) / scale[s, t]``, negated at odd p if ``conjugate``, 0 if
+    below ``zero`` in magnitude (the steps of :func:`select_values`); its
+    symbol is the number
     of its breakpoints ≤ it, and the code reads the symbols in base
     ``alphabet_size``, the first most significant.
     """
-    n_series, n_windows, n_values = parts.shape
-    codes = np.empty((n_series, n_windows), dtype=np.int64)
+    n_series, n_windows, _ = parts.shape
+    codes = np.zeros((n_series, n_windows), dtype=np.int64)
+    # Position by position over all windows of a series: simple loops over
+    # the windows, which the compiler vectorises.
+    value = np.empty(n_windows)
+    symbol = np.empty(n_windows, dtype=np.int64)
     for s in range(n_series):
-        for t in range(n_windows):
-            code = 0
-            for p in range(n_values):
-                value = parts[s, t, p]
-                if p == 0:
-                    value = value + shift[s]
-                value = value / scale[s, t]
-                if conjugate and p % 2 == 1:
-                    value = -value
-                if abs(value) < zero:
-                    value = 0.0
-                symbol = 0
-                for edge in breakpoints[p]:
-                    symbol += value >= edge
-                code = code * alphabet_size + symbol
-            codes[s, t] = code
+        for p in range(n_values):
+            sign = -1.0 if conjugate and p % 2 == 1 else 1.0
+            add = shift[s] if p == 0 else 0.0
+            for t in range(n_windows):
+                v = sign * ((parts[s, t, first + p] + add) / scale[s, t])
+                value[t] = v if abs(v) >= zero else 0.0
+            symbol[:] = 0
+            for edge in breakpoints[p]:
+                for t in range(n_windows):
+                    symbol[t] += value[t] >= edge
+            for t in range(n_windows):
+                codes[s, t] = codes[s, t] * alphabet_size + symbol[t]
     return codes
 
 
