@@ -184,31 +184,35 @@ def bag_of_words(words, reduce, vocabulary=None):
 def query_distances(rows, columns, counts, n_queries, reference):
     """BOSS distances from query triplets to reference histograms (csr).
 
-    Only the query's words count, so only the reference series having one of
-    them are visited, word by word (the reference's csc columns):
+    Only the query's words count: for each reference series, each of its
+    words visits the queries having it (the triplets, sorted by column as
+    :func:`count_words` returns them, are the queries' csc layout):
     ``d(a, b) = Σa² + Σ_{w: a(w)>0, b(w)>0} b(w)·(b(w) − 2a(w))``, exact in
-    whole numbers. The triplets are sorted by column (as :func:`count_words`
-    returns them). Returns the distances and whether query and reference
+    whole numbers. Returns the distances and whether query and reference
     share a word (as :func:`~._leave_one_out.set_distances`).
     """
-    own = np.bincount(rows, weights=counts**2, minlength=n_queries)
-    by_word = reference.tocsc()
-    distances = np.repeat(own[:, None], reference.shape[0], axis=1)
-    shared = np.zeros(distances.shape, dtype=bool)
-    _add_query_words(rows, columns, counts, by_word.indptr, by_word.indices,
-                     by_word.data, distances, shared)  # fmt: skip
-    return distances, shared
+    query_start = np.searchsorted(columns, np.arange(reference.shape[1] + 1))
+    return _query_distances(rows, counts, query_start, n_queries, reference.indptr,
+                            reference.indices, reference.data)  # fmt: skip
 
 
 @jit
-def _add_query_words(rows, columns, counts, indptr, indices, data, distances,
-                     shared):  # fmt: skip
-    for t in range(rows.size):
-        q, a = rows[t], counts[t]
-        for p in range(indptr[columns[t]], indptr[columns[t] + 1]):
-            b = data[p]
-            distances[q, indices[p]] += b * (b - 2.0 * a)
-            shared[q, indices[p]] = True
+def _query_distances(rows, counts, query_start, n_queries, indptr, indices, data):
+    n_references = indptr.size - 1
+    own = np.zeros(n_queries)
+    for x in range(rows.size):
+        own[rows[x]] += counts[x] * counts[x]
+    distances = np.empty((n_queries, n_references))
+    for q in range(n_queries):
+        distances[q, :] = own[q]
+    shared = np.zeros((n_queries, n_references), dtype=np.bool_)
+    for j in range(n_references):
+        for p in range(indptr[j], indptr[j + 1]):
+            b, word = data[p], indices[p]
+            for x in range(query_start[word], query_start[word + 1]):
+                distances[rows[x], j] += b * (b - 2.0 * counts[x])
+                shared[rows[x], j] = True
+    return distances, shared
 
 
 def nearest(distances, priority, shared=None):

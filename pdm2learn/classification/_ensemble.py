@@ -39,8 +39,8 @@ def _search(X, y_index, priority, windows, norm_options, word_lengths, alphabet_
 
     A candidate below ``threshold`` × the best accuracy seen so far cannot be
     a member (the final best is at least as high): its vocabulary and
-    histograms are dropped at once, so that memory holds the likely members
-    only.
+    histogram arrays are dropped at once, so that memory holds the likely
+    members only.
     """
     candidates, best = [], 0.0
     for window in windows:
@@ -59,7 +59,9 @@ def _search_window(X, y_index, priority, window, norm_options, word_lengths,
     """Best word length, by leave-one-out accuracy, for each norm option.
 
     Returns one candidate per option, ``(accuracy, norm_index, window,
-    word_length, breakpoints, vocabulary, histograms, votes)``.
+    word_length, breakpoints, vocabulary, histograms, votes)``, the histograms
+    as the ``(data, indices, indptr)`` arrays of a csr matrix (the matrix is
+    made for the members only).
 
     The Fourier coefficients of all windows are computed once, for both
     normalisation options and the longest word; the breakpoints of a value
@@ -89,55 +91,53 @@ def _search_window(X, y_index, priority, window, norm_options, word_lengths,
         [k for k, label in enumerate(labels) if label[0] == norm_index]
         for norm_index in range(len(norm_options))
     ]
-    # The shortest word of each option first: an option whose shortest word is
-    # already perfect needs no longer one (Schäfer stops there too).
-    scored = _score(word_sets, [sets[0] for sets in options], y_index, priority)
-    longer = [k for sets in options if scored[sets[0]][0] < 1.0 for k in sets[1:]]
-    scored |= _score(word_sets, longer, y_index, priority)
+    # All lengths in one batch. Schäfer's loop stops at the first perfect
+    # length; the choice below is the same (the shortest best one).
+    scored = _score(word_sets, y_index, priority)
     n_series = y_index.size
     candidates = []
     for norm_index, sets in enumerate(options):
         # Shortest first, keeping strict improvements (Schäfer's order): the
         # first best, so the shorter, coarser word wins a tie.
-        best = max((k for k in sets if k in scored),
-                   key=lambda k: (scored[k][0], -k))  # fmt: skip
+        best = max(sets, key=lambda k: (scored[k][0], -k))
         accuracy, votes, bags, index = scored[best]
         length = labels[best][1]
-        vocabulary, histograms = _histograms(bags.triplets(index), n_series)
+        vocabulary, histograms = _csr_arrays(bags.triplets(index), n_series)
         candidates.append((accuracy, norm_index, window, length,
                            breakpoints[norm_index][:length], vocabulary, histograms,
                            votes))  # fmt: skip
     return candidates
 
 
-def _score(word_sets, chosen, y_index, priority):
-    """Leave-one-out accuracy of the word sets ``chosen``, in few batches.
+def _score(word_sets, y_index, priority):
+    """Leave-one-out accuracy of each word set, in few batches.
 
-    Returns ``{set index: (accuracy, votes, bags, index in the bags)}``.
+    Returns ``[(accuracy, votes, bags, index in the bags)]``, one per set.
     """
     n_series, n_windows = word_sets[0].shape
     per_batch = max(1, _BATCH_ENTRIES // (n_series * max(n_windows, n_series)))
-    scored = {}
-    for low in range(0, len(chosen), per_batch):
-        batch = chosen[low : low + per_batch]
-        found, bags = leave_one_out(np.stack([word_sets[k] for k in batch]), priority)
-        for i, k in enumerate(batch):
-            votes = y_index[found[i]]
-            scored[k] = (float(np.mean(votes == y_index)), votes, bags, i)
+    scored = []
+    for low in range(0, len(word_sets), per_batch):
+        found, bags = leave_one_out(np.stack(word_sets[low : low + per_batch]),
+                                    priority)  # fmt: skip
+        votes = y_index[found]
+        accuracies = np.mean(votes == y_index, axis=1)
+        scored += [(float(accuracies[i]), votes[i], bags, i)
+                   for i in range(found.shape[0])]  # fmt: skip
     return scored
 
 
-def _histograms(triplets, n_series):
-    """Vocabulary and csr histograms from :func:`~._boss.count_words` triplets.
+def _csr_arrays(triplets, n_series):
+    """Vocabulary and csr ``(data, indices, indptr)`` from triplets.
 
-    The triplets are sorted by column, then row: the csc layout, converted.
+    The triplets (:func:`~._boss.count_words`) are sorted by column, then row;
+    a stable sort by row gives the csr order.
     """
     vocabulary, rows, columns, counts = triplets
-    indptr = np.searchsorted(columns, np.arange(vocabulary.size + 1))
-    histograms = sparse.csc_matrix(
-        (counts, rows, indptr), shape=(n_series, vocabulary.size)
-    ).tocsr()
-    return vocabulary, histograms
+    order = np.argsort(rows, kind="stable")
+    indptr = np.zeros(n_series + 1, dtype=np.int32)
+    np.cumsum(np.bincount(rows, minlength=n_series), out=indptr[1:])
+    return vocabulary, (counts[order], columns[order].astype(np.int32), indptr)
 
 
 def _votes(members, X):
@@ -394,7 +394,10 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         boss.sfa_, boss.vocabulary_ = sfa, vocabulary
         boss._n_features_out = vocabulary.size
         member = BOSSClassifier(**params, random_state=self.random_state)
-        member.boss_, member.histograms_ = boss, histograms
+        member.boss_ = boss
+        member.histograms_ = sparse.csr_matrix(
+            histograms, shape=(y_index.size, vocabulary.size)
+        )
         member.classes_, member.y_index_, member.priority_ = (
             self.classes_, y_index, priority)  # fmt: skip
         for estimator in (sfa, boss, member):

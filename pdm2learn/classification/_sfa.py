@@ -260,23 +260,27 @@ def equi_depth(disjoint, window, alphabet_size):
     """
     root = np.sqrt(window)
     flat = disjoint.reshape(-1, disjoint.shape[-1])
-    ordered = np.sort(np.round(flat / root * 100.0) / 100.0, axis=0)
-    n, n_positions = ordered.shape
+    # Each position's values in a row, sorted.
+    ordered = np.sort(np.round(flat.T / root * 100.0) / 100.0, axis=1)
+    return _equi_depth_ranks(ordered, alphabet_size) * root
+
+
+@jit
+def _equi_depth_ranks(ordered, alphabet_size):
+    """Breakpoints of each row of sorted values (see :func:`learn_breakpoints`)."""
+    n_positions, n = ordered.shape
     breakpoints = np.full((n_positions, alphabet_size - 1), np.inf)
-    # All positions at once: a position whose rank runs past the end stops.
-    previous = np.full(n_positions, -np.inf)
-    active = np.ones(n_positions, dtype=bool)
-    positions = np.arange(n_positions)
-    for a in range(1, alphabet_size):
-        after = np.count_nonzero(ordered <= previous, axis=0)  # searchsorted, right
-        rank = np.maximum(int(np.ceil(a * n / alphabet_size)), after)
-        active &= rank < n
-        if not active.any():
-            break
-        previous = np.where(active, ordered[np.minimum(rank, n - 1), positions],
-                            previous)  # fmt: skip
-        breakpoints[active, a - 1] = previous[active]
-    return breakpoints * root
+    for p in range(n_positions):
+        previous = -np.inf
+        for a in range(1, alphabet_size):
+            # The next larger value if the rank's equals the last breakpoint.
+            after = np.searchsorted(ordered[p], previous, side="right")
+            rank = max(int(np.ceil(a * n / alphabet_size)), after)
+            if rank >= n:
+                break  # no value left: this and the later breakpoints are +inf
+            previous = ordered[p, rank]
+            breakpoints[p, a - 1] = previous
+    return breakpoints
 
 
 def symbolize(values, breakpoints, dtype=np.int64):
