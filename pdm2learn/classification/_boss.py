@@ -127,21 +127,28 @@ def count_word_sets(word_sets, reduce=True):
 
 @jit
 def _runs(keys, word_bits, row_bits):
-    """(set, word, series) of each run of equal sorted keys, and its length."""
-    first = np.empty(keys.size, dtype=np.intp)
-    m = 0
+    """(set, word, series) of each run of equal sorted keys, and its length.
+
+    Scalar loops only (here and in the other kernels): array expressions
+    would cost seconds more to compile.
+    """
+    n_runs = 0
     for x in range(keys.size):
-        if x == 0 or keys[x] != keys[x - 1]:
-            first[m] = x
-            m += 1
-    unique = keys[first[:m]]
-    counts = np.empty(m)
-    for r in range(m):
-        end = first[r + 1] if r + 1 < m else keys.size
-        counts[r] = end - first[r]
-    rows = (unique & ((1 << row_bits) - 1)).astype(np.intp)
-    words = (unique >> row_bits) & ((1 << word_bits) - 1)
-    sets = (unique >> (word_bits + row_bits)).astype(np.intp)
+        n_runs += x == 0 or keys[x] != keys[x - 1]
+    sets = np.empty(n_runs, dtype=np.intp)
+    words = np.empty(n_runs, dtype=np.int64)
+    rows = np.empty(n_runs, dtype=np.intp)
+    counts = np.zeros(n_runs)
+    row_mask, word_mask = (1 << row_bits) - 1, (1 << word_bits) - 1
+    r = -1
+    for x in range(keys.size):
+        key = keys[x]
+        if x == 0 or key != keys[x - 1]:
+            r += 1
+            rows[r] = key & row_mask
+            words[r] = (key >> row_bits) & word_mask
+            sets[r] = key >> (word_bits + row_bits)
+        counts[r] += 1.0
     return sets, words, rows, counts
 
 
@@ -204,7 +211,8 @@ def _query_distances(rows, counts, query_start, n_queries, indptr, indices, data
         own[rows[x]] += counts[x] * counts[x]
     distances = np.empty((n_queries, n_references))
     for q in range(n_queries):
-        distances[q, :] = own[q]
+        for j in range(n_references):
+            distances[q, j] = own[q]
     shared = np.zeros((n_queries, n_references), dtype=np.bool_)
     for j in range(n_references):
         for p in range(indptr[j], indptr[j + 1]):

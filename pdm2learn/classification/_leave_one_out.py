@@ -117,7 +117,8 @@ def _add_words(sets, rows, counts, begin, sharing, dense, distances, shared):
                 shared[s, i, rows[y]] = True
     for s in range(distances.shape[0]):
         for i in range(distances.shape[1]):
-            distances[s, i, :] += own[s, i]
+            for j in range(distances.shape[2]):
+                distances[s, i, j] += own[s, i]
 
 
 def leave_one_out(word_sets, priority):

@@ -262,24 +262,33 @@ def equi_depth(disjoint, window, alphabet_size):
     flat = disjoint.reshape(-1, disjoint.shape[-1])
     # Each position's values in a row, sorted.
     ordered = np.sort(np.round(flat.T / root * 100.0) / 100.0, axis=1)
-    return _equi_depth_ranks(ordered, alphabet_size) * root
+    first_ranks = np.ceil(np.arange(1, alphabet_size) * ordered.shape[1]
+                          / alphabet_size).astype(np.int64)  # fmt: skip
+    return _equi_depth_ranks(ordered, first_ranks) * root
 
 
 @jit
-def _equi_depth_ranks(ordered, alphabet_size):
-    """Breakpoints of each row of sorted values (see :func:`learn_breakpoints`)."""
+def _equi_depth_ranks(ordered, first_ranks):
+    """Breakpoints of each row of sorted values (see :func:`learn_breakpoints`).
+
+    ``first_ranks[a − 1]`` is ``⌈a·M/c⌉``.
+    """
     n_positions, n = ordered.shape
-    breakpoints = np.full((n_positions, alphabet_size - 1), np.inf)
+    breakpoints = np.empty((n_positions, first_ranks.size))
     for p in range(n_positions):
-        previous = -np.inf
-        for a in range(1, alphabet_size):
-            # The next larger value if the rank's equals the last breakpoint.
-            after = np.searchsorted(ordered[p], previous, side="right")
-            rank = max(int(np.ceil(a * n / alphabet_size)), after)
+        rank = 0
+        for a in range(first_ranks.size):
+            # Past the values equal to the last breakpoint, if the rank is not.
+            if a > 0:
+                while rank < n and ordered[p, rank] <= breakpoints[p, a - 1]:
+                    rank += 1
+            rank = max(rank, first_ranks[a])
+            # No value left: +inf (no value reaches the symbol).
+            breakpoints[p, a] = ordered[p, rank] if rank < n else np.inf
             if rank >= n:
-                break  # no value left: this and the later breakpoints are +inf
-            previous = ordered[p, rank]
-            breakpoints[p, a - 1] = previous
+                for rest in range(a + 1, first_ranks.size):
+                    breakpoints[p, rest] = np.inf
+                break
     return breakpoints
 
 
@@ -367,8 +376,10 @@ def _codes(parts, first, n_values, scale, shift, conjugate, zero, breakpoints,
             for t in range(n_windows):
                 v = sign * ((parts[s, t, first + p] + add) / scale[s, t])
                 value[t] = v if abs(v) >= zero else 0.0
-            symbol[:] = 0
-            for edge in breakpoints[p]:
+            for t in range(n_windows):
+                symbol[t] = 0
+            for a in range(breakpoints.shape[1]):
+                edge = breakpoints[p, a]
                 for t in range(n_windows):
                     symbol[t] += value[t] >= edge
             for t in range(n_windows):
