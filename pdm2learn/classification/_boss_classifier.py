@@ -5,7 +5,6 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils import check_random_state
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
-from threadpoolctl import threadpool_limits
 
 from pdm2learn._validation import squeeze_channel
 from pdm2learn.classification._boss import (
@@ -186,8 +185,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
         """
         check_is_fitted(self)
         X = check_series(self, X, reset=False)
-        with threadpool_limits(limits=1, user_api="blas"):  # small products
-            found = self._nearest(X)
+        found = self._nearest(X)
         proba = np.zeros((X.shape[0], self.classes_.size))
         proba[np.arange(X.shape[0]), self.y_index_[found]] = 1.0
         return proba
@@ -205,8 +203,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
         """
         check_is_fitted(self)
         X = check_series(self, X, reset=False)
-        with threadpool_limits(limits=1, user_api="blas"):  # small products
-            return self.classes_[self.y_index_[self._nearest(X)]]
+        return self.classes_[self.y_index_[self._nearest(X)]]
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

@@ -342,10 +342,10 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         priority = check_random_state(self.random_state).permutation(n_series)
         n_threads = min(effective_n_jobs(self.n_jobs), self.windows_.size)
         norms = tuple(bool(n) for n in self.norm_options)
-        # Threads share X and release the GIL in numpy/scipy's inner loops. BLAS
-        # is held to one thread (set once here: threadpoolctl's limit is
-        # process-wide): on these many small products its threads only
-        # contend (17x slower on a loaded 2-core machine).
+        # Threads share X and release the GIL in the compiled kernels. BLAS (the
+        # dense leave-one-out products) is held to one thread (set once here:
+        # threadpoolctl's limit is process-wide): on these small products its
+        # threads only contend (17x slower on a loaded 2-core machine).
         with threadpool_limits(limits=1, user_api="blas"):
             # One task per thread, the windows interleaved so that the threads'
             # work is alike (fewer, longer tasks: joblib's per-task cost shows).
@@ -419,10 +419,10 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         X = check_series(self, X, reset=False)
         n_chunks = min(effective_n_jobs(self.n_jobs), self.n_estimators_)
         groups = _window_groups(self.estimators_, n_chunks)
-        with threadpool_limits(limits=1, user_api="blas"):  # small products
-            found = Parallel(n_jobs=len(groups), prefer="threads")(
-                delayed(_votes)([m for _, m in group], X) for group in groups
-            )
+        # No BLAS here: the distances are compiled loops.
+        found = Parallel(n_jobs=len(groups), prefer="threads")(
+            delayed(_votes)([m for _, m in group], X) for group in groups
+        )
         # Back in member order (the vote count does not depend on it).
         order = np.argsort([i for group in groups for i, _ in group])
         votes = np.concatenate(found)[order]

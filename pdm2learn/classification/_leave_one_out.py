@@ -21,8 +21,9 @@ __all__ = ["leave_one_out", "leave_one_out_accuracy", "set_distances"]
 _DENSE_FRACTION = 0.3
 # Unless the loop would spend fewer multiply-adds than this on those words:
 # then the dense product's set-up (its blocks) costs more, and they stay in
-# the loop.
-_SPARSE_MIN = 1 << 17
+# the loop (GunPoint's 50 series: ~10⁵, 1.5x slower dense; 200 series sharing
+# 64 words: ~10⁷, 4x faster dense).
+_SPARSE_MIN = 1 << 20
 # At most this many entries in the dense blocks (memory); past it only the
 # most shared words are dense.
 _DENSE_ENTRIES = 1 << 22
