@@ -2,13 +2,18 @@
 
 Every (implementation, dataset) pair runs in a fresh Python process, so the
 first fit pays what a user's first call pays (imports are done before the
-clock starts; numba JIT compilation is not). Each run gets an empty numba
-on-disk cache (``NUMBA_CACHE_DIR``), so that aeon's and sktime's first call
-compiles as after a fresh install; ``--numba-cache shared`` keeps numba's
-usual cache instead (warm once anything has run them on the machine).
-Measured per run: the first fit, a second fit (warm), predict, accuracy on
-the official test split, and the peak resident memory of the process above
-its level just before the first fit. Datasets: the UCR sets shipped inside
+clock starts; numba JIT compilation and loading compiled code from numba's
+on-disk cache are not). Two readings (``--numba-cache both``, the default):
+``fresh``, each run with an empty numba cache (``NUMBA_CACHE_DIR``), so that
+the first call compiles every kernel it uses, as right after installing the
+package; and ``shared``, numba's usual on-disk cache, warmed first by one fit
+on ItalyPowerDemand in a process of its own, so that the first call only
+loads the machine code. Measured per run: the first fit, a second fit
+(warm), predict, accuracy on the official test split, and the peak resident
+memory of the process above its level just before the first fit; the
+"1st−warm" column is (first fit + first predict) − (warm fit + warm
+predict), the one-time cost of the first call (compilation with a fresh
+cache). Datasets: the UCR sets shipped inside
 the sktime package (GunPoint, ArrowHead, ItalyPowerDemand; read locally,
 nothing downloaded) and a synthetic 200 × 427 six-class set. All with
 ``n_jobs=1`` unless the row says otherwise (pdm2learn-n_jobs=2: threads over
@@ -166,7 +171,7 @@ def worker(implementation, name):
     )
 
 
-def _run(implementation, name, timeout, numba_cache="fresh", resamples=0):
+def _run(implementation, name, timeout, numba_cache, resamples=0):
     command = [sys.executable, __file__, "--worker", implementation, name]
     if resamples:
         command += ["--resamples", str(resamples)]
@@ -200,9 +205,10 @@ def main():
         help="pdm2learn (the speed-up reference) is always run",
     )  # fmt: skip
     parser.add_argument(
-        "--numba-cache", choices=("fresh", "shared"), default="fresh",
+        "--numba-cache", choices=("both", "fresh", "shared"), default="both",
         help="fresh: an empty NUMBA_CACHE_DIR per run (first call compiles); "
-        "shared: numba's usual on-disk cache, warm after earlier runs",
+        "shared: numba's usual on-disk cache, warmed first; both: one table "
+        "each",
     )  # fmt: skip
     parser.add_argument(
         "--resamples", type=int, default=0,
@@ -226,11 +232,22 @@ def main():
     if args.resamples:
         _report_resamples(datasets, implementations, args)
         return
+    caches = ("fresh", "shared") if args.numba_cache == "both" else (args.numba_cache,)
+    for cache in caches:
+        _report_times(datasets, implementations, args, cache)
+
+
+def _report_times(datasets, implementations, args, cache):
+    if cache == "shared":
+        for impl in implementations:  # compile into the on-disk cache
+            _run(impl, "ItalyPowerDemand", args.timeout, cache)
+    print(f"\nnumba cache: {cache}")
     header = (
         f"{'dataset':<17}{'implementation':<20}{'1st fit s':>10}{'1st pred':>10}"
-        f"{'warm fit':>10}{'warm pred':>10}{'acc':>8}{'peak MB':>9}{'speed-up':>9}"
+        f"{'warm fit':>10}{'warm pred':>10}{'1st−warm':>10}{'acc':>8}{'peak MB':>9}"
+        f"{'speed-up':>9}"
     )
-    for name, results in _results(datasets, implementations, args, header):
+    for name, results in _results(datasets, implementations, args, header, cache):
         ours = results["pdm2learn"]
         for impl, r in results.items():
             if "error" in r:
@@ -242,10 +259,11 @@ def main():
                 if "error" not in ours
                 else float("nan")
             )
+            once = total - r["warm_fit"] - r["warm_predict"]
             print(
                 f"{name:<17}{impl:<20}{r['first_fit']:>10.2f}"
                 f"{r['first_predict']:>10.2f}{r['warm_fit']:>10.2f}"
-                f"{r['warm_predict']:>10.2f}{r['accuracy']:>8.3f}"
+                f"{r['warm_predict']:>10.2f}{once:>10.2f}{r['accuracy']:>8.3f}"
                 f"{r['peak_mb']:>9.0f}{ratio:>8.1f}x"
             )
     print(
@@ -254,7 +272,7 @@ def main():
     )
 
 
-def _results(datasets, implementations, args, header):
+def _results(datasets, implementations, args, header, cache="fresh"):
     """Print a table's header; yield each dataset's ``{implementation: result}``."""
     print(header)
     print("-" * len(header))
@@ -262,7 +280,7 @@ def _results(datasets, implementations, args, header):
         yield (
             name,
             {
-                impl: _run(impl, name, args.timeout, args.numba_cache, args.resamples)
+                impl: _run(impl, name, args.timeout, cache, args.resamples)
                 for impl in implementations
             },
         )
