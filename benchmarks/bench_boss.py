@@ -13,9 +13,11 @@ loads the machine code. Measured per run: the first fit, a second fit
 memory of the process above its level just before the first fit; the
 "1st−warm" column is (first fit + first predict) − (warm fit + warm
 predict), the one-time cost of the first call (compilation with a fresh
-cache). Datasets: the UCR sets shipped inside
-the sktime package (GunPoint, ArrowHead, ItalyPowerDemand; read locally,
-nothing downloaded) and a synthetic 200 × 427 six-class set. All with
+cache); "1st CPU" is the CPU time of the first fit and predict (all
+threads), less sensitive than the wall clock to other load on the machine.
+Datasets: the UCR sets shipped inside the sktime package (GunPoint,
+ArrowHead, ItalyPowerDemand; read locally, nothing downloaded) and a
+synthetic 200 × 427 six-class set. All with
 ``n_jobs=1`` unless the row says otherwise (pdm2learn-n_jobs=2: threads over
 window lengths, side by side with n_jobs=1).
 
@@ -144,12 +146,14 @@ def worker(implementation, name):
     if three_d:
         X_train, X_test = X_train[:, None, :], X_test[:, None, :]
     before = _rss_mb()
+    cpu = time.process_time()
     start = time.perf_counter()
     estimator.fit(X_train, y_train)
     first_fit = time.perf_counter() - start
     start = time.perf_counter()
     predicted = estimator.predict(X_test)
     first_predict = time.perf_counter() - start
+    first_cpu = time.process_time() - cpu
     start = time.perf_counter()
     estimator.fit(X_train, y_train)
     warm_fit = time.perf_counter() - start
@@ -162,6 +166,7 @@ def worker(implementation, name):
             {
                 "first_fit": first_fit,
                 "first_predict": first_predict,
+                "first_cpu": first_cpu,
                 "warm_fit": warm_fit,
                 "warm_predict": warm_predict,
                 "accuracy": float(np.mean(np.asarray(predicted) == y_test)),
@@ -244,8 +249,8 @@ def _report_times(datasets, implementations, args, cache):
     print(f"\nnumba cache: {cache}")
     header = (
         f"{'dataset':<17}{'implementation':<20}{'1st fit s':>10}{'1st pred':>10}"
-        f"{'warm fit':>10}{'warm pred':>10}{'1st−warm':>10}{'acc':>8}{'peak MB':>9}"
-        f"{'speed-up':>9}"
+        f"{'warm fit':>10}{'warm pred':>10}{'1st−warm':>10}{'1st CPU':>9}{'acc':>7}"
+        f"{'peak MB':>8}{'speed-up':>9}"
     )
     for name, results in _results(datasets, implementations, args, header, cache):
         ours = results["pdm2learn"]
@@ -263,12 +268,14 @@ def _report_times(datasets, implementations, args, cache):
             print(
                 f"{name:<17}{impl:<20}{r['first_fit']:>10.2f}"
                 f"{r['first_predict']:>10.2f}{r['warm_fit']:>10.2f}"
-                f"{r['warm_predict']:>10.2f}{once:>10.2f}{r['accuracy']:>8.3f}"
-                f"{r['peak_mb']:>9.0f}{ratio:>8.1f}x"
+                f"{r['warm_predict']:>10.2f}{once:>10.2f}{r['first_cpu']:>9.2f}"
+                f"{r['accuracy']:>7.3f}{r['peak_mb']:>8.0f}{ratio:>8.1f}x"
             )
     print(
         "\nspeed-up = (first fit + first predict) of the row / that of pdm2learn "
-        "(n_jobs=1); peak MB = peak RSS above the RSS before the first fit."
+        "(n_jobs=1), wall clock; 1st CPU = CPU seconds of the process (all "
+        "threads) in the first fit + predict; peak MB = peak RSS above the RSS "
+        "before the first fit."
     )
 
 
