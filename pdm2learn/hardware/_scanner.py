@@ -225,7 +225,8 @@ class Scanner:
             time.sleep(self.settle)
         return np.array([pos.x, pos.y, pos.z]), angle
 
-    def acquire(self, plan, path, resume=False, progress=None, salvage=False):
+    def acquire(self, plan, path, resume=False, progress=None, salvage=False,
+                on_shot=None):  # fmt: skip
         """Run ``plan``, appending every shot to the scan file ``path``.
 
         Each shot is written with its checksum and flushed as it arrives, so
@@ -254,6 +255,11 @@ class Scanner:
             without a moment where neither the old nor the new file is
             complete (see ``ScanWriter.open``); the dropped shots are then
             recorded again with the others missing.
+        on_shot : callable or None
+            Called as ``on_shot(shot, attrs)`` after every shot is flushed,
+            with the :class:`Shot` and the scan file's metadata (``fs``,
+            ``waveform_scale``, ``plan`` …), e.g. by a live view
+            (:class:`pdm2learn.interop.LiveView`).
 
         Returns
         -------
@@ -302,7 +308,7 @@ class Scanner:
                 if len(writer):
                     todo = np.setdiff1d(todo, writer.column("shot"))
                     angle = float(writer.column("theta")[-1])
-            lost = []
+            lost, attrs = [], None
             try:
                 # A complete file has nothing left to do: the rig is not touched.
                 shots = self.scan(plan, angle=angle, indices=todo) if len(todo) else ()
@@ -317,6 +323,9 @@ class Scanner:
                     lost.extend(shot.lost_frames)
                     if progress is not None:
                         progress(len(writer), total)
+                    if on_shot is not None:
+                        attrs = attrs or writer.attrs  # read once: they stay
+                        on_shot(shot, attrs)
                 n_recorded = len(writer) if writer is not None else 0
             finally:
                 if writer is not None:

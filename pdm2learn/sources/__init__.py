@@ -10,6 +10,7 @@ party's, so ``pdm2 scan --source NAME`` finds both alike.
 from pdm2learn.sources._base import CAPABILITIES, Source
 from pdm2learn.sources._emulated import EmulatedRig
 from pdm2learn.sources._replay import ReplayRig
+from pdm2learn.sources._rosbag import RosbagReplay
 from pdm2learn.sources._serial import SerialRig
 from pdm2learn.sources._virtual import VirtualRig
 
@@ -17,6 +18,7 @@ __all__ = [
     "CAPABILITIES",
     "EmulatedRig",
     "ReplayRig",
+    "RosbagReplay",
     "SerialRig",
     "Source",
     "VirtualRig",

@@ -50,10 +50,11 @@ class Source(abc.ABC):
         """Yield the shots of ``plan`` from shot ``start``."""
         yield from self.scanner().scan(plan, start)
 
-    def acquire(self, plan, path, resume=False, progress=None, salvage=False):
+    def acquire(self, plan, path, resume=False, progress=None, salvage=False,
+                on_shot=None):  # fmt: skip
         """Run ``plan`` into the scan file ``path``; see ``Scanner.acquire``."""
         return self.scanner().acquire(plan, path, resume=resume, progress=progress,
-                                      salvage=salvage)  # fmt: skip
+                                      salvage=salvage, on_shot=on_shot)  # fmt: skip
 
     @abc.abstractmethod
     def close(self):
