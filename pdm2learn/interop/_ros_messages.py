@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 
 from pdm2learn.interop._topics import FRAMES, JOINTS, MODALITIES, TOPICS
 
-__all__ = ["RosMessages", "plain_json", "typestore"]
+__all__ = ["RosMessages", "column_dtype", "plain_json", "typestore"]
 
 DISTRO = "ROS2_JAZZY"  # message definitions of ROS 2 Jazzy (Range has `variance`)
 
@@ -30,6 +30,12 @@ def msgdef(msgtype):
     """The ``ros2msg`` definition text of ``msgtype`` and its RIHS01 hash."""
     store = typestore()
     return store.generate_msgdef(msgtype, ros_version=2)[0], store.hash_rihs01(msgtype)
+
+
+def column_dtype(values):
+    """A shot-table column's dtype as ``/pdm2/scan`` records it (text: "str")."""
+    dtype = np.asarray(values).dtype
+    return "str" if dtype.kind in "UO" else dtype.str
 
 
 def plain_json(value):
@@ -73,7 +79,7 @@ class RosMessages:
 
     def serialize(self, message):
         """CDR bytes of ``message``."""
-        return typestore().serialize_cdr(message, message.__msgtype__)
+        return bytes(typestore().serialize_cdr(message, message.__msgtype__))
 
     def scan(self, attrs, columns, lost_frames):
         """The ``/pdm2/scan`` message: the scan's metadata as JSON.

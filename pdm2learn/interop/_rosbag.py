@@ -8,7 +8,12 @@ from sklearn.utils import Bunch
 
 from pdm2learn.interop._clock import TriggerClock
 from pdm2learn.interop._derived import Derivation
-from pdm2learn.interop._ros_messages import RosMessages, msgdef, typestore
+from pdm2learn.interop._ros_messages import (
+    RosMessages,
+    column_dtype,
+    msgdef,
+    typestore,
+)
 from pdm2learn.interop._topics import TOPICS
 
 __all__ = ["export_rosbag", "load_rosbag"]
@@ -82,7 +87,7 @@ def export_rosbag(scan, out, ranging=None, calibration=None, classifier=None):
             counts[topic] = counts.get(topic, 0) + 1
 
     try:
-        columns = {c: _dtype(shots[c]) for c in shots.columns}
+        columns = {c: column_dtype(shots[c]) for c in shots.columns}
         lost = scan.get("lost_frames", [])
         if len(shots):
             write(messages.scan(scan.attrs, columns, lost), stamps[0])
@@ -125,11 +130,6 @@ def _connection(writer, topic):
                    QosLiveliness.AUTOMATIC, zero, False)]  # fmt: skip
     return writer.add_connection(topic, msgtype, msgdef=text, rihs01=digest,
                                  offered_qos_profiles=qos)  # fmt: skip
-
-
-def _dtype(column):
-    """A shot-table column's dtype as ``/pdm2/scan`` records it."""
-    return "str" if column.dtype.kind in "UO" else column.dtype.str
 
 
 def load_rosbag(path):
