@@ -291,7 +291,8 @@ def test_pdm2_export_and_pdm2_scan_from_the_bag(rig, tmp_path, monkeypatch, caps
 def test_export_errors_say_what_to_do(rig, tmp_path):
     with pytest.raises(ValueError, match=r"missing: t_trigger, t_host, sx, sy, sz, "
                        r"theta.*pass a scan file or load_scan"):  # fmt: skip
-        export_rosbag(make_ranging(distances=[8.0, 10.0, 12.0], random_state=0), tmp_path / "a")
+        export_rosbag(make_ranging(distances=[8.0, 12.0], random_state=0),
+                      tmp_path / "a")  # fmt: skip
     slow = fit_ranging(make_ranging(fs=5e6, random_state=0))
     with pytest.raises(ValueError, match=r"built for waveforms sampled at 5e\+06 Hz"):
         export_rosbag(rig["scan"], tmp_path / "b", ranging=slow)
