@@ -435,4 +435,63 @@ def test_live_view_streams_a_virtual_scan_to_a_websocket_client(rig, tmp_path):
 
 def test_live_view_must_be_started():
     with pytest.raises(RuntimeError, match=r"not started: call start\(\) or use"):
-        LiveView()(None, {})
+        LiveView().publish({}, {})
+
+
+def _free_port():
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_pdm2_live_follows_a_scan_file_while_it_is_recorded(tmp_path):
+    import threading
+
+    from websockets.sync.client import connect
+
+    from pdm2learn.cli import main
+
+    path, port = tmp_path / "followed.h5", _free_port()
+    status = []
+    server = threading.Thread(target=lambda: status.append(
+        main(["live", str(path), "--port", str(port), "--interval", "0.05"])))
+    server.start()
+    try:
+        for _ in range(200):  # until the server listens
+            try:
+                ws = connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"],
+                             max_size=None)  # fmt: skip
+                break
+            except OSError:
+                time.sleep(0.05)
+        with ws:
+            channels = {}
+            while len(channels) < 5:  # no models: no ranges, points, materials
+                message = json.loads(ws.recv(timeout=10))
+                channels.update({c["id"]: c for c in message.get("channels", [])})
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                {"id": i, "channelId": i} for i in channels]}))
+            # The scan starts after the viewer: the file does not exist yet.
+            plan = ScanPlan.object(np.radians([0.0, 90.0, 180.0, 270.0]))
+            with VirtualRig("steel_bottle", n_samples=800) as source:
+                source.acquire(plan, path)
+            topics = []
+            while len(topics) < 1 + 4 * len(plan):  # /pdm2/scan, 4 per shot
+                frame = ws.recv(timeout=10)
+                topics.append(channels[struct.unpack_from("<I", frame, 1)[0]]["topic"])
+                if topics[-1] == "/pdm2/shot":
+                    decoder = DecoderFactory().decoder_for("cdr", Schema(
+                        id=1, name="std_msgs/msg/String", encoding="ros2msg",
+                        data=channels[struct.unpack_from("<I", frame, 1)[0]
+                                      ]["schema"].encode()))  # fmt: skip
+                    row = json.loads(decoder(frame[13:]).data)
+                    assert row["shot"] == topics.count("/pdm2/shot") - 1
+                    assert row["kind"] == "object" and len(row) == 22
+    finally:
+        server.join(timeout=30)  # the scan is done and its last client left
+    assert status == [0] and not server.is_alive()
+    assert sorted(set(topics)) == sorted(set(TOPICS) - {
+        "/pdm2/range/oa", "/pdm2/range/us", "/pdm2/points", "/pdm2/material"})
+    assert topics.count("/pdm2/waveform") == 4 and topics[0] == "/pdm2/scan"

@@ -10,6 +10,7 @@ frames and units: docs/interop.md.
 
 from pdm2learn.interop._clock import TriggerClock
 from pdm2learn.interop._derived import Derivation
+from pdm2learn.interop._follow import follow_scan
 from pdm2learn.interop._live import LiveView
 from pdm2learn.interop._rosbag import export_rosbag, load_rosbag
 from pdm2learn.interop._topics import FRAMES, TOPICS
@@ -21,5 +22,6 @@ __all__ = [
     "LiveView",
     "TriggerClock",
     "export_rosbag",
+    "follow_scan",
     "load_rosbag",
 ]

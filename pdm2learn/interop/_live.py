@@ -65,10 +65,6 @@ class LiveView:
             ) from None
         self._derivation = Derivation(self.ranging, self.calibration, self.classifier)
         self._context = foxglove.Context()
-        self._server = foxglove.start_server(
-            name="pdm2learn", host=self.host, port=self.port, context=self._context
-        )
-        self.url = f"ws://{self.host}:{self._server.port}"
         self.channels = {}
         for topic in self._topics():
             msgtype = TOPICS[topic][0]
@@ -77,6 +73,12 @@ class LiveView:
             self.channels[topic] = foxglove.Channel(
                 topic, schema=schema, message_encoding="cdr", context=self._context
             )
+        # Started after the channels exist, so a client's first advertise has
+        # them all.
+        self._server = foxglove.start_server(
+            name="pdm2learn", host=self.host, port=self.port, context=self._context
+        )
+        self.url = f"ws://{self.host}:{self._server.port}"
         self._messages, self._clock, self.n_shots = None, TriggerClock(), 0
         return self
 
@@ -93,11 +95,24 @@ class LiveView:
 
     def __call__(self, shot, attrs):
         """Publish one shot: the scanner's ``on_shot(shot, attrs)`` listener."""
+        self.publish(shot.record(), attrs)
+
+    def publish(self, record, attrs):
+        """Publish one shot given as its row of the shot table.
+
+        Parameters
+        ----------
+        record : dict
+            The shot table's columns and ``waveforms`` (ADC codes), as
+            ``Shot.record()`` or :func:`follow_scan` give them.
+        attrs : dict
+            The scan file's metadata (``fs``, ``waveform_scale`` …).
+        """
         if self._server is None:
             raise RuntimeError("LiveView is not started: call start() or use `with`.")
-        record = shot.record()
+        record = dict(record)
         codes = np.asarray(record.pop("waveforms"))
-        stamp = self._clock.stamp(shot.t_trigger, shot.t_host)
+        stamp = self._clock.stamp(record["t_trigger"], record["t_host"])
         if self._messages is None:  # the scan's first shot
             self._derivation.check(float(attrs["fs"]))
             self._messages = RosMessages(attrs.get("waveform_scale", 1.0),
@@ -114,6 +129,10 @@ class LiveView:
             material=None if derived.material is None else derived.material[0],
         ), stamp)  # fmt: skip
         self.n_shots += 1
+
+    def has_clients(self):
+        """Whether a client subscribes to a topic (e.g. to wait for Foxglove)."""
+        return any(channel.has_sinks() for channel in self.channels.values())
 
     def _publish(self, pairs, stamp):
         for topic, message in pairs:
