@@ -300,6 +300,30 @@ def test_export_errors_say_what_to_do(rig, tmp_path):
     with pytest.raises(ValueError, match="no /pdm2/scan, /pdm2/shot, /pdm2/waveform "
                        "topic: it was not written by pdm2 export"):  # fmt: skip
         load_rosbag(_foreign_bag(tmp_path / "chatter"))
+    with pytest.raises(FileNotFoundError, match=r"no bag at .*nowhere; give"):
+        load_rosbag(tmp_path / "nowhere")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ValueError, match="empty is not a readable ROS 2 bag"):
+        load_rosbag(tmp_path / "empty")
+
+
+class _FailingRanging:
+    """A ranging pipeline that fails on the waveforms, as a broken model would."""
+
+    def get_params(self, deep=True):
+        return {}
+
+    def get_feature_names_out(self):
+        return np.array(["d_oa", "d_us", "d"])
+
+    def transform(self, waveforms):
+        raise RuntimeError("the model broke half way")
+
+
+def test_a_failed_export_leaves_no_bag(rig, tmp_path):
+    with pytest.raises(RuntimeError, match="broke half way"):
+        export_rosbag(rig["scan"], tmp_path / "bag", ranging=_FailingRanging())
+    assert not (tmp_path / "bag").exists()
 
 
 def _foreign_bag(path):

@@ -7,7 +7,7 @@ from functools import cache
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from pdm2learn.interop._topics import FRAMES, JOINTS, MODALITIES, TOPICS
+from pdm2learn.interop._topics import FRAMES, JOINTS, MODALITIES
 
 __all__ = ["RosMessages", "column_dtype", "plain_json", "typestore"]
 
@@ -136,7 +136,6 @@ class RosMessages:
             out.append(("/pdm2/points", self._cloud(header("object"), points)))
         if material:
             out.append(("/pdm2/material", self._string(str(material))))
-        assert all(topic in TOPICS for topic, _ in out)
         return out
 
     def _string(self, text):

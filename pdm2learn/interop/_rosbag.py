@@ -1,6 +1,7 @@
 """Scans as ROS 2 bags (rosbag2, MCAP storage) and back (docs/interop.md)."""
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -72,11 +73,23 @@ def export_rosbag(scan, out, ranging=None, calibration=None, classifier=None):
         raise FileExistsError(f"{out} exists; choose a new folder for the bag.")
     derivation = Derivation(ranging, calibration, classifier)
     derivation.check(float(scan.fs))
-    scale = float(scan.attrs.get("waveform_scale", 1.0))
-    messages = RosMessages(scale, derivation)
+    messages = RosMessages(scan.attrs.get("waveform_scale", 1.0), derivation)
     stamps = TriggerClock.stamps(shots["t_trigger"], shots["t_host"])
     writer = Writer(out, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.open()
+    try:
+        counts = _write(writer, scan, shots, stamps, messages, derivation)
+    except BaseException:
+        # A bag cut short would look whole to its readers: none is left.
+        writer.close()
+        shutil.rmtree(out, ignore_errors=True)
+        raise
+    writer.close()
+    return Bunch(path=out, n_shots=len(shots), counts=counts)
+
+
+def _write(writer, scan, shots, stamps, messages, derivation):
+    """Write every message of the scan; the message count per topic."""
     connections, counts = {}, {}
 
     def write(pairs, stamp):
@@ -86,28 +99,25 @@ def export_rosbag(scan, out, ranging=None, calibration=None, classifier=None):
             writer.write(connections[topic], int(stamp), messages.serialize(message))
             counts[topic] = counts.get(topic, 0) + 1
 
-    try:
-        columns = {c: column_dtype(shots[c]) for c in shots.columns}
-        lost = scan.get("lost_frames", [])
-        if len(shots):
-            write(messages.scan(scan.attrs, columns, lost), stamps[0])
-        for start in range(0, len(shots), _BLOCK):
-            block = shots.iloc[start : start + _BLOCK]
-            volts = np.asarray(scan.waveforms[start : start + len(block)], dtype=float)
-            derived = derivation.apply(block, volts)
-            codes = np.rint(volts / scale).astype(np.int16)
-            for i, row in enumerate(block.to_dict("records")):
-                write(messages.shot(
-                    row, codes[i], stamps[start + i],
-                    distances=None if derived.distances is None
-                    else derived.distances.iloc[i].to_dict(),
-                    points=None if derived.points is None
-                    else derived.points[derived.points["row"] == i],
-                    material=None if derived.material is None else derived.material[i],
-                ), stamps[start + i])  # fmt: skip
-    finally:
-        writer.close()
-    return Bunch(path=out, n_shots=len(shots), counts=counts)
+    columns = {c: column_dtype(shots[c]) for c in shots.columns}
+    if len(shots):
+        write(messages.scan(scan.attrs, columns, scan.get("lost_frames", [])),
+              stamps[0])  # fmt: skip
+    for start in range(0, len(shots), _BLOCK):
+        block = shots.iloc[start : start + _BLOCK]
+        volts = np.asarray(scan.waveforms[start : start + len(block)], dtype=float)
+        derived = derivation.apply(block, volts)
+        codes = np.rint(volts / messages.waveform_scale).astype(np.int16)
+        for i, row in enumerate(block.to_dict("records")):
+            write(messages.shot(
+                row, codes[i], stamps[start + i],
+                distances=None if derived.distances is None
+                else derived.distances.iloc[i].to_dict(),
+                points=None if derived.points is None
+                else derived.points[derived.points["row"] == i],
+                material=None if derived.material is None else derived.material[i],
+            ), stamps[start + i])  # fmt: skip
+    return counts
 
 
 def _connection(writer, topic):
@@ -150,13 +160,19 @@ def load_rosbag(path):
         ``time``, ``attrs`` with ``fs``, ``plan`` … also as keys, and
         ``DESCR``.
     """
-    from rosbags.rosbag2 import Reader
+    from rosbags.rosbag2 import Reader, ReaderError
 
     from pdm2learn.datasets._scan import ScanWaveforms, shot_table
 
     path = Path(path)
     store = typestore()
-    with Reader(path) as reader:
+    if not path.exists():
+        raise FileNotFoundError(f"no bag at {path}; give the folder pdm2 export wrote.")
+    try:
+        reader = Reader(path)
+    except (ReaderError, FileNotFoundError) as exc:  # no metadata.yaml, no storage
+        raise ValueError(f"{path} is not a readable ROS 2 bag ({exc}).") from None
+    with reader:
         by_topic = {c.topic: c for c in reader.connections}
         needed = ["/pdm2/scan", "/pdm2/shot", "/pdm2/waveform"]
         if any(topic not in by_topic for topic in needed):
