@@ -4,6 +4,7 @@ rosbag source, the trigger clock and the live view (a real WebSocket client)."""
 import json
 import math
 import struct
+import sys
 import time
 import tomllib
 from importlib.metadata import EntryPoint
@@ -519,3 +520,16 @@ def test_pdm2_live_follows_a_scan_file_while_it_is_recorded(tmp_path):
     assert sorted(set(topics)) == sorted(set(TOPICS) - {
         "/pdm2/range/oa", "/pdm2/range/us", "/pdm2/points", "/pdm2/material"})
     assert topics.count("/pdm2/waveform") == 4 and topics[0] == "/pdm2/scan"
+
+
+def test_the_commands_say_which_extra_is_missing(rig, tmp_path, monkeypatch, capsys):
+    from pdm2learn.cli import main
+
+    monkeypatch.setitem(sys.modules, "rosbags", None)  # as if not installed
+    assert main(["export", str(rig["scan"]), "-o", str(tmp_path / "bag")]) == 1
+    assert "pdm2 export: error: ROS 2 bags and messages need the rosbags package: " \
+        "pip install 'pdm2learn[ros]'." in capsys.readouterr().err
+    monkeypatch.setitem(sys.modules, "foxglove", None)
+    assert main(["live", str(rig["scan"]), "--no-wait"]) == 1
+    assert "pdm2 live: error: The live view needs the Foxglove SDK: pip install " \
+        "'pdm2learn[live]'." in capsys.readouterr().err

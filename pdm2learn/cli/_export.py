@@ -1,14 +1,20 @@
 """``pdm2 export``: a scan file as a ROS 2 bag (rosbag2, MCAP storage)."""
 
+import sys
+
 __all__ = ["add_parsers"]
 
 
 def _export(args):
     from pdm2learn.interop import export_rosbag
 
-    summary = export_rosbag(args.scan, args.output, ranging=args.ranging,
-                            calibration=args.calibration,
-                            classifier=args.classifier)  # fmt: skip
+    try:
+        summary = export_rosbag(args.scan, args.output, ranging=args.ranging,
+                                calibration=args.calibration,
+                                classifier=args.classifier)  # fmt: skip
+    except ImportError as exc:  # the ros extra is not installed: say so, no trace
+        print(f"{args.command_parser.prog}: error: {exc}", file=sys.stderr)
+        return 1
     topics = ", ".join(f"{topic} {n}" for topic, n in summary.counts.items())
     print(f"{summary.n_shots} shots -> {summary.path} ({topics})")
     return 0

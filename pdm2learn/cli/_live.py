@@ -7,6 +7,14 @@ __all__ = ["add_parsers"]
 
 
 def _live(args):
+    try:
+        return _serve(args)
+    except ImportError as exc:  # the live extra is not installed: say so, no trace
+        print(f"{args.command_parser.prog}: error: {exc}", file=sys.stderr)
+        return 1
+
+
+def _serve(args):
     from pdm2learn.interop import LiveView, follow_scan
 
     with LiveView(port=args.port, host=args.host, ranging=args.ranging,

@@ -9,21 +9,29 @@ from scipy.spatial.transform import Rotation
 
 from pdm2learn.interop._topics import FRAMES, JOINTS, MODALITIES
 
-__all__ = ["RosMessages", "column_dtype", "plain_json", "typestore"]
+__all__ = ["RosMessages", "column_dtype", "plain_json", "require_rosbags", "typestore"]
 
 DISTRO = "ROS2_JAZZY"  # message definitions of ROS 2 Jazzy (Range has `variance`)
+
+
+def require_rosbags():
+    """Import rosbags, or say how to install it (the ``ros`` extra)."""
+    try:
+        import rosbags.rosbag2
+        import rosbags.typesys
+    except ImportError:
+        raise ImportError(
+            "ROS 2 bags and messages need the rosbags package: "
+            "pip install 'pdm2learn[ros]'."
+        ) from None
+    return rosbags
 
 
 @cache
 def typestore():
     """The rosbags typestore of the ROS 2 distribution the messages follow."""
-    try:
-        from rosbags.typesys import Stores, get_typestore
-    except ImportError:
-        raise ImportError(
-            "ROS 2 messages need the rosbags package: pip install 'pdm2learn[ros]'."
-        ) from None
-    return get_typestore(getattr(Stores, DISTRO))
+    typesys = require_rosbags().typesys
+    return typesys.get_typestore(getattr(typesys.Stores, DISTRO))
 
 
 def msgdef(msgtype):

@@ -13,6 +13,7 @@ from pdm2learn.interop._ros_messages import (
     RosMessages,
     column_dtype,
     msgdef,
+    require_rosbags,
     typestore,
 )
 from pdm2learn.interop._topics import TOPICS
@@ -54,10 +55,9 @@ def export_rosbag(scan, out, ranging=None, calibration=None, classifier=None):
         ``path`` (the bag folder), ``n_shots`` and ``counts`` (messages per
         topic).
     """
-    from rosbags.rosbag2 import StoragePlugin, Writer
-
     from pdm2learn.workflow._scans import as_scan
 
+    rosbag2 = require_rosbags().rosbag2
     scan = as_scan(scan)
     out = Path(out)
     shots = scan.shots.reset_index(drop=True)
@@ -75,7 +75,7 @@ def export_rosbag(scan, out, ranging=None, calibration=None, classifier=None):
     derivation.check(float(scan.fs))
     messages = RosMessages(scan.attrs.get("waveform_scale", 1.0), derivation)
     stamps = TriggerClock.stamps(shots["t_trigger"], shots["t_host"])
-    writer = Writer(out, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer = rosbag2.Writer(out, version=9, storage_plugin=rosbag2.StoragePlugin.MCAP)
     writer.open()
     try:
         counts = _write(writer, scan, shots, stamps, messages, derivation)
@@ -160,17 +160,16 @@ def load_rosbag(path):
         ``time``, ``attrs`` with ``fs``, ``plan`` … also as keys, and
         ``DESCR``.
     """
-    from rosbags.rosbag2 import Reader, ReaderError
-
     from pdm2learn.datasets._scan import ScanWaveforms, shot_table
 
+    rosbag2 = require_rosbags().rosbag2
     path = Path(path)
     store = typestore()
     if not path.exists():
         raise FileNotFoundError(f"no bag at {path}; give the folder pdm2 export wrote.")
     try:
-        reader = Reader(path)
-    except (ReaderError, FileNotFoundError) as exc:  # no metadata.yaml, no storage
+        reader = rosbag2.Reader(path)
+    except (rosbag2.ReaderError, FileNotFoundError) as exc:  # no metadata.yaml …
         raise ValueError(f"{path} is not a readable ROS 2 bag ({exc}).") from None
     with reader:
         by_topic = {c.topic: c for c in reader.connections}
