@@ -533,3 +533,18 @@ def test_the_commands_say_which_extra_is_missing(rig, tmp_path, monkeypatch, cap
     assert main(["live", str(rig["scan"]), "--no-wait"]) == 1
     assert "pdm2 live: error: The live view needs the Foxglove SDK: pip install " \
         "'pdm2learn[live]'." in capsys.readouterr().err
+
+
+def test_the_scanner_calls_on_shot_after_each_shot_is_flushed(tmp_path):
+    import h5py
+
+    path, seen = tmp_path / "s.h5", []
+
+    def listener(shot, attrs):
+        with h5py.File(path, "r", swmr=True) as f:  # the shot is in the file
+            seen.append((shot.shot, len(f["shot"]), attrs["fs"], attrs["source"]))
+
+    plan = ScanPlan.object(np.radians([0.0, 180.0]))
+    with VirtualRig("steel_bottle", n_samples=400, shots_per_point=2) as source:
+        source.acquire(plan, path, on_shot=listener)
+    assert seen == [(i, i + 1, 10e6, "virtual") for i in range(4)]
