@@ -548,3 +548,17 @@ def test_the_scanner_calls_on_shot_after_each_shot_is_flushed(tmp_path):
     with VirtualRig("steel_bottle", n_samples=400, shots_per_point=2) as source:
         source.acquire(plan, path, on_shot=listener)
     assert seen == [(i, i + 1, 10e6, "virtual") for i in range(4)]
+
+
+def test_follow_scan_refuses_what_is_not_a_scan_file(tmp_path):
+    import h5py
+
+    from pdm2learn.interop import follow_scan
+
+    (tmp_path / "notes.txt").write_text("not HDF5")
+    with pytest.raises(ValueError, match=r"notes\.txt is not a readable scan file"):
+        next(follow_scan(tmp_path / "notes.txt"))
+    with h5py.File(tmp_path / "other.h5", "w") as f:
+        f["x"] = [1, 2]
+    with pytest.raises(ValueError, match=r"other\.h5 is not a pdm2learn scan file"):
+        next(follow_scan(tmp_path / "other.h5"))

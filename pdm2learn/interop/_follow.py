@@ -33,7 +33,7 @@ def follow_scan(path, interval=0.2, stop=None):
     """
     import h5py
 
-    from pdm2learn.datasets._scan import _read_attr, _writer_active
+    from pdm2learn.datasets._scan import FORMAT, _read_attr, _writer_active
     from pdm2learn.datasets._scan_check import CHECKSUM, LOST_FRAMES, row_checksums
 
     path = Path(path)
@@ -47,8 +47,17 @@ def follow_scan(path, interval=0.2, stop=None):
             return
         try:  # until the writer has created it and switched to SWMR mode
             f = h5py.File(path, "r", swmr=True)
-        except (FileNotFoundError, OSError):
+        except OSError as exc:
+            if path.exists() and not _writer_active(path):
+                raise ValueError(
+                    f"{path} is not a readable scan file ({exc}); give the file "
+                    "pdm2 scan -o writes."
+                ) from None
             time.sleep(interval)
+    if f.attrs.get("format") != FORMAT:
+        f.close()
+        raise ValueError(f"{path} is not a pdm2learn scan file (no format="
+                         f"'{FORMAT}' attribute).")  # fmt: skip
     with f:
         attrs = {k: _read_attr(v) for k, v in f.attrs.items()}
         datasets = {name: ds for name, ds in f.items() if name != LOST_FRAMES}
