@@ -152,7 +152,8 @@ def test_bag_holds_every_shot_on_its_topics(rig, bag):
         for m in readings:
             assert m.header.frame_id == FRAMES["sensor"] and m.radiation_type == 0
             assert (m.min_range, m.max_range) == pytest.approx((near, far))
-            assert 0 < m.variance < 1e-9 and 0.8 < m.field_of_view < 0.9
+            assert 0 < m.variance < 1e-9
+            assert m.field_of_view == pytest.approx(2 * math.asin(0.45), rel=1e-7)
 
     # The points: object frame, float32 x, y, z in m and a modality byte; on
     # the bottle's surface (the true calibration), and where the frames put

@@ -223,13 +223,14 @@ CLOUD_DTYPE = np.dtype({"names": ["x", "y", "z", "modality"],
 
 @cache
 def field_of_view():
-    """Full angle in rad of the sensor's focused cone: the rim of the 4.5 mm
-    receive aperture seen from the focus 10 mm away (FocusedAperture's nominal
-    geometry)."""
+    """Full angle in rad of the sensor's focused cone, from the focus to the
+    rim of the receive aperture (FocusedAperture's nominal geometry: a cap of
+    4.5 mm radius whose every point is one focal length, 10 mm, from the
+    focus)."""
     from pdm2learn.simulation import FocusedAperture
 
     aperture = FocusedAperture()
-    return 2.0 * math.atan(aperture.receive_outer_radius / aperture.focal_length)
+    return 2.0 * math.asin(aperture.receive_outer_radius / aperture.focal_length)
 
 
 def _range_settings(ranging):
