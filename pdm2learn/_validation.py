@@ -4,11 +4,12 @@ import numbers
 
 import numpy as np
 from sklearn.utils import check_array, get_tags
-from sklearn.utils.validation import (
-    _check_feature_names,
-    _check_feature_names_in,
-    _check_n_features,
-    _get_feature_names,
+
+from pdm2learn._compat import (
+    check_feature_names,
+    check_n_features,
+    feature_names_in,
+    get_feature_names,
 )
 
 __all__ = [
@@ -80,7 +81,7 @@ def modality_columns(prefix, n_columns):
 def modality_feature_names_in(estimator, input_features, prefix):
     """Input names of a stage whose columns are the modalities.
 
-    As ``sklearn.utils.validation._check_feature_names_in``, except that a
+    As :func:`pdm2learn._compat.feature_names_in`, except that a
     stage fitted without names calls its columns ``<prefix>_oa``,
     ``<prefix>_us`` (their position in the ToF stage's output) rather than
     ``x0``, ``x1``, so that its output is named the same whether or not a
@@ -88,7 +89,7 @@ def modality_feature_names_in(estimator, input_features, prefix):
     """
     if input_features is None and getattr(estimator, "feature_names_in_", None) is None:
         input_features = modality_columns(prefix, estimator.n_features_in_)
-    return _check_feature_names_in(estimator, input_features)
+    return feature_names_in(estimator, input_features)
 
 
 def _takes_waveforms(estimator):
@@ -101,7 +102,7 @@ def _takes_waveforms(estimator):
 
 
 def _check_column_names(estimator, X, positional_names):
-    """``_check_feature_names(estimator, X, reset=False)``, minus false alarms.
+    """``check_feature_names(estimator, X, reset=False)``, minus false alarms.
 
     scikit-learn warns when names were seen in ``fit`` but not now, or now but
     not in ``fit``. No warning is due when the named side only spells out what
@@ -110,7 +111,7 @@ def _check_column_names(estimator, X, positional_names):
     ``tof_oa``, ``tof_us``). Names on both sides must still match.
     """
     fitted = getattr(estimator, "feature_names_in_", None)
-    given = None if type(X) is np.ndarray else _get_feature_names(X)
+    given = None if type(X) is np.ndarray else get_feature_names(X)
     if fitted is None and given is None:
         return
     if (fitted is None) != (given is None):
@@ -119,7 +120,7 @@ def _check_column_names(estimator, X, positional_names):
             positional_names is not None and np.array_equal(named, positional_names)
         ):
             return
-    _check_feature_names(estimator, X, reset=False)
+    check_feature_names(estimator, X, reset=False)
 
 
 def validate_for_transform(
@@ -151,7 +152,7 @@ def validate_for_transform(
             ensure_all_finite="allow-nan" if allow_nan else True,
             **check_params,
         )
-    _check_n_features(estimator, X, reset=False)
+    check_n_features(estimator, X, reset=False)
     return X
 
 

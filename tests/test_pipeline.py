@@ -258,10 +258,12 @@ def test_bandpass_equals_sosfiltfilt_with_either_sosfilt(monkeypatch, kernel, dt
     # waveform and many, and for records shorter than the default padding.
     from scipy import signal
 
-    from pdm2learn.preprocessing import _bandpass
+    from pdm2learn import _compat
 
     if kernel == "public":
-        monkeypatch.setattr(_bandpass, "_sosfilt_kernel", None)
+        monkeypatch.setattr(_compat, "_sosfilt_kernel", lambda: None)
+    else:
+        assert _compat._sosfilt_kernel() is not None, "this scipy has the kernel"
     X = np.random.default_rng(0).normal(size=(3, 500)).astype(dtype)
     for rows in (X, X[:1], X[:, :5]):
         bandpass = BandPassFilter(fs=10e6).fit(rows)

@@ -5,6 +5,7 @@ from scipy import signal
 from sklearn.base import BaseEstimator, OneToOneFeatureMixin, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from pdm2learn._compat import sosfilt_rows
 from pdm2learn._validation import check_fs, squeeze_channel, validate_for_transform
 
 __all__ = ["BandPassFilter"]
@@ -137,46 +138,7 @@ def _filtfilt(sos, zi, x):
     if pad > 0:
         np.subtract(2 * x[:, :1], x[:, pad:0:-1], out=y[:, :pad])
         np.subtract(2 * x[:, -1:], x[:, -2 : -pad - 2 : -1], out=y[:, pad + length :])
-    _sosfilt_rows(sos, y, zi[None, :, :] * y[:, :1, None])
+    sosfilt_rows(sos, y, zi[None, :, :] * y[:, :1, None])
     y = np.ascontiguousarray(y[:, ::-1])  # the backward pass runs on a copy
-    _sosfilt_rows(sos, y, zi[None, :, :] * y[:, :1, None])
+    sosfilt_rows(sos, y, zi[None, :, :] * y[:, :1, None])
     return y[:, ::-1][:, pad : pad + length]
-
-
-def _sosfilt_rows(sos, y, state):
-    """``scipy.signal.sosfilt`` along the rows of ``y``, in place.
-
-    ``y`` is C-contiguous float64 of shape (n, n_samples) and ``state`` the
-    initial conditions of shape (n, n_sections, 2). On one waveform the public
-    function's argument handling costs twice its filtering, so the compiled
-    kernel behind it is called directly when this scipy has it.
-    """
-    if _sosfilt_kernel is not None:
-        _sosfilt_kernel(sos, y, state)
-    else:
-        y[...], _ = signal.sosfilt(sos, y, axis=1, zi=state.transpose(1, 0, 2))
-
-
-def _private_sosfilt_kernel():
-    """scipy's compiled sosfilt kernel, if this scipy has it and it behaves.
-
-    It is private to scipy (the kernel of ``signal.sosfilt`` since 1.2), so it
-    is used only after checking it against the public function on a small
-    signal; any change of name, signature or meaning falls back to the public
-    path.
-    """
-    try:
-        from scipy.signal._sosfilt import _sosfilt as kernel
-
-        sos = signal.butter(2, [0.1, 0.3], btype="bandpass", output="sos")
-        x = np.random.default_rng(0).standard_normal((2, 32))
-        state = np.ones((2, len(sos), 2))
-        expected, _ = signal.sosfilt(sos, x, axis=1, zi=state.transpose(1, 0, 2))
-        got = x.copy()
-        kernel(sos, got, state.copy())
-        return kernel if np.array_equal(got, expected) else None
-    except Exception:  # any failure at all means: do not use it
-        return None
-
-
-_sosfilt_kernel = _private_sosfilt_kernel()

@@ -5,12 +5,9 @@ import warnings
 
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
-from sklearn.utils.validation import (
-    _check_sample_weight,
-    check_is_fitted,
-    validate_data,
-)
+from sklearn.utils.validation import check_is_fitted, validate_data
 
+from pdm2learn._compat import check_sample_weight
 from pdm2learn._validation import (
     modality_columns,
     modality_feature_names_in,
@@ -106,7 +103,7 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
         self._check_base_params()
         self._check_params()
         if sample_weight is not None:
-            sample_weight = _check_sample_weight(sample_weight, X)
+            sample_weight = check_sample_weight(sample_weight, X)
         self.fit_temperature_ = self._temperature()
         self.fit_sound_speed_ = self._sound_speed()
         self.downweighted_ = np.zeros(X.shape, dtype=bool)
