@@ -8,6 +8,7 @@ import sklearn
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from pdm2learn.datasets import make_ranging
+from pdm2learn.exceptions import MissingModalityWarning
 from pdm2learn.fusion import ModalityFusion
 from pdm2learn.pipeline import make_ranging_pipeline
 from pdm2learn.rectification import PolynomialRectifier
@@ -209,8 +210,10 @@ def test_nan_passes_through_and_is_left_out_of_the_fit():
 def test_all_nan_training_column_warns_and_outputs_nan():
     t = _tof_of(GRID)
     X = np.column_stack([np.full_like(t, np.nan), t])
+    # A class to filter by, still caught by the UserWarning filters of old code.
+    assert issubclass(MissingModalityWarning, UserWarning)
     with pytest.warns(
-        UserWarning, match="Column 0 has no readings in the training data"
+        MissingModalityWarning, match="Column 0 has no readings in the training data"
     ):
         rectifier = PolynomialRectifier().fit(X, GRID)
     assert np.all(np.isnan(rectifier.coef_[0]))

@@ -6,9 +6,9 @@ from pdm2learn.calibration._center_points import (
     center_points,
     raw_points,
 )
-from pdm2learn.calibration._fit_check import CalibrationFitWarning
 from pdm2learn.calibration._io import load_calibration, save_calibration
 from pdm2learn.calibration._turntable import TurntableCalibrator
+from pdm2learn.exceptions import CalibrationFitWarning
 
 __all__ = [
     "BeamCalibrator",

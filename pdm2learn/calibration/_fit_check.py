@@ -6,8 +6,9 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from pdm2learn.exceptions import CalibrationFitWarning
+
 __all__ = [
-    "CalibrationFitWarning",
     "check_fit",
     "chi2_test",
     "gross_misfit",
@@ -20,15 +21,6 @@ P_THRESHOLD = 1e-3  # p-value below which the model does not explain the data
 # this many times too small: it flags gross misfits, not a modest noise model.
 NOISE_ALLOWANCE = 4.0
 CHECK_FIT = ("warn", "raise", "off")
-
-
-class CalibrationFitWarning(UserWarning):
-    """The calibration's joint fit does not explain its centre points.
-
-    Raised as a warning by :class:`TurntableCalibrator` (``check_fit="warn"``)
-    when the χ² of the whitened residuals is improbable under the noise model
-    (p below 1e-3); the message names the frame to scan again.
-    """
 
 
 def residual_table(tips, frames, residuals):

@@ -35,6 +35,7 @@ def _ranging_demo(args):
     import numpy as np
 
     from pdm2learn.datasets import make_ranging
+    from pdm2learn.exceptions import MissingModalityWarning
     from pdm2learn.experiments import plot_ranging, ranging_experiment
 
     out = Path(args.output_dir)
@@ -53,7 +54,7 @@ def _ranging_demo(args):
         test = make_ranging(**draw, random_state=args.seed + 1)
         with warnings.catch_warnings():
             # Glass gives no OA: the rectifier's notice of that is expected here.
-            warnings.filterwarnings("ignore", "Column .* has no readings", UserWarning)
+            warnings.simplefilter("ignore", MissingModalityWarning)
             results = ranging_experiment(train, test)
         table = results.groupby("distance").agg(
             tof_error_us=(f"tof_error_{modality}", lambda e: np.max(np.abs(e)) * 1e6),

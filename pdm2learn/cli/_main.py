@@ -70,7 +70,7 @@ def _expected(exc):
         return True
     # A RigError can only come from a command that imported the hardware
     # package; looking it up rather than importing it keeps this cheap.
-    errors = sys.modules.get("pdm2learn.hardware._errors")
+    errors = sys.modules.get("pdm2learn.exceptions")
     return isinstance(exc, getattr(errors, "RigError", ()))
 
 

@@ -39,10 +39,9 @@ from sklearn.utils import Bunch
 
 from pdm2learn.datasets import _scan_check
 from pdm2learn.datasets._scan_check import CHECKSUM, LOST_FRAMES, row_checksums
+from pdm2learn.exceptions import ScanFileDamaged, ScanFileInUse
 
 __all__ = [
-    "ScanFileDamaged",
-    "ScanFileInUse",
     "ScanLock",
     "ScanWaveforms",
     "ScanWriter",
@@ -60,14 +59,6 @@ _CHUNK_BYTES = 256 * 1024
 # process plus a reading rate far below any disk's, so only a hang exceeds it.
 _CHECK_SECONDS = 10.0
 _CHECK_BYTES_PER_S = 20e6
-
-
-class ScanFileDamaged(ValueError):
-    """A scan file is truncated, unreadable or holds shots that fail their checksum."""
-
-
-class ScanFileInUse(OSError):
-    """Another process holds the scan file's write lock."""
 
 
 class ScanLock:

@@ -4,8 +4,7 @@ See ``docs/hardware.md`` for the rig and ``docs/protocol.md`` for the sensor
 controller's protocol.
 """
 
-from pdm2learn.hardware._emulator import Faults, RigEmulator
-from pdm2learn.hardware._errors import (
+from pdm2learn.exceptions import (
     BoardReset,
     FirmwareError,
     MotionError,
@@ -16,6 +15,7 @@ from pdm2learn.hardware._errors import (
     SensorTimeout,
     TurntableError,
 )
+from pdm2learn.hardware._emulator import Faults, RigEmulator
 from pdm2learn.hardware._frames import Frame, FrameParser, encode_frame
 from pdm2learn.hardware._gcode import GcodeMotion, Position, parse_reply
 from pdm2learn.hardware._plans import ScanPlan

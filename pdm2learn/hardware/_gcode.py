@@ -7,7 +7,7 @@ import time
 from collections import OrderedDict, deque
 from dataclasses import dataclass
 
-from pdm2learn.hardware._errors import (
+from pdm2learn.exceptions import (
     BoardReset,
     FirmwareError,
     MotionError,

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pdm2learn.hardware._errors import SensorError, SensorTimeout
+from pdm2learn.exceptions import SensorError, SensorTimeout
 from pdm2learn.hardware._frames import (
     FLAG_CLIPPED,
     KIND_LOG,

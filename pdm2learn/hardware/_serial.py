@@ -6,7 +6,7 @@ from collections import deque
 
 import serial
 
-from pdm2learn.hardware._errors import RigDisconnected
+from pdm2learn.exceptions import RigDisconnected
 
 __all__ = [
     "LineReader",

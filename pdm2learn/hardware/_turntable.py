@@ -3,7 +3,7 @@
 import math
 import time
 
-from pdm2learn.hardware._errors import TurntableError
+from pdm2learn.exceptions import TurntableError
 from pdm2learn.hardware._gcode import GcodeMotion, check_feedrate
 from pdm2learn.hardware._serial import LineReader, open_port, write_all
 

@@ -22,9 +22,9 @@ Listing reads package metadata only; your module is imported on first
 In an already running session, call :func:`refresh` after installing.
 """
 
+from pdm2learn.exceptions import PluginLoadError
 from pdm2learn.plugins._registry import (
     STAGES,
-    PluginLoadError,
     available,
     describe,
     load,

@@ -7,9 +7,10 @@ from importlib.metadata import entry_points
 
 from sklearn.base import BaseEstimator
 
+from pdm2learn.exceptions import PluginLoadError
+
 __all__ = [
     "STAGES",
-    "PluginLoadError",
     "available",
     "describe",
     "load",
@@ -30,15 +31,6 @@ _GROUP_PREFIX = "pdm2learn."
 # Our own distribution wins name clashes so that installing a third-party
 # package can never silently replace a built-in method.
 _HOST_DISTRIBUTION = "pdm2learn"
-
-
-class PluginLoadError(ImportError):
-    """A registered plugin could not be imported or is not an estimator class.
-
-    The message names the stage, the plugin, its ``module:attr`` target and
-    the distribution that registered it; the original exception, if any, is
-    chained as ``__cause__``.
-    """
 
 
 def _group(stage):

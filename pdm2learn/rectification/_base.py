@@ -14,6 +14,7 @@ from pdm2learn._validation import (
     validate_for_transform,
 )
 from pdm2learn.acoustics import sound_speed
+from pdm2learn.exceptions import MissingModalityWarning
 from pdm2learn.rectification._robust import LOSSES, fit_robustly
 from pdm2learn.rectification._variance import VARIANCE_METHODS, measurement_weights
 
@@ -114,7 +115,7 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
                 warnings.warn(
                     f"Column {j} has no readings in the training data (all NaN): that "
                     "modality will be reported as NaN.",
-                    UserWarning,
+                    MissingModalityWarning,
                     stacklevel=2,
                 )
                 self.maps_.append(None)

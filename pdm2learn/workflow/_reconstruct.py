@@ -6,6 +6,7 @@ import numpy as np
 import pandas as pd
 from sklearn.utils import Bunch
 
+from pdm2learn.exceptions import MissingModalityWarning
 from pdm2learn.reconstruction import Reconstructor, contour_error
 from pdm2learn.workflow._scans import as_scan, check_same_rate, select
 
@@ -49,7 +50,7 @@ def reconstruct(scan, ranging, calibrator, contour=None):
     with warnings.catch_warnings():
         # A modality the object does not answer (glass: no OA) is expected;
         # it shows as a missing row of ``errors``, not as a warning.
-        warnings.filterwarnings("ignore", "Column .* has no readings", UserWarning)
+        warnings.simplefilter("ignore", MissingModalityWarning)
         distances = ranging.transform(waveforms)
     shots = shots.join(pd.DataFrame(distances, columns=ranging.get_feature_names_out()))
     reconstructor = Reconstructor(calibrator).fit(shots)
