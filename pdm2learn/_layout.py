@@ -9,6 +9,8 @@ frame, the turntable axis ``N`` and a point ``CENTER`` of the axis (mm). The
 stage reaches the turntable from -y; the beam points along about +y.
 """
 
+import math
+
 V = (0.0656, 0.9955, -0.0678)
 N = (-0.0007, 0.0022, 0.9999)
 CENTER = (235.21, 288.17, 0.0)  # mm
@@ -33,3 +35,8 @@ EDGE_OFFSET = (3.0, -8.0)  # mm
 EDGE_LENGTH = 15.0  # mm
 EDGE_HEIGHT = 5.0  # mm
 TIP = (2.0, -12.0, 25.0)  # mm
+
+# The turntable's angle noise: the standard deviation of where it stops (and
+# so of its reading) about the commanded angle, 0.05°. The simulated rigs draw
+# their table errors with it and the calibrator's noise model defaults to it.
+THETA_STD = math.radians(0.05)  # rad

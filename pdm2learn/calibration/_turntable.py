@@ -6,6 +6,7 @@ from scipy.optimize import least_squares
 from sklearn.base import BaseEstimator, TransformerMixin, clone
 from sklearn.utils.validation import check_is_fitted
 
+from pdm2learn._layout import THETA_STD
 from pdm2learn.calibration._beam import (
     linear_beam_direction,
     tip_rows,
@@ -36,7 +37,6 @@ from pdm2learn.calibration._table import (
 
 __all__ = ["TurntableCalibrator"]
 
-THETA_STD = float(np.deg2rad(0.05))  # rad, the turntable's precision
 EDGE_COLUMNS = ("frame", "theta", "d", *STAGE)
 _MIN_HALF_SINE = 1e-3  # |sin(Δθ/2)| below this a pair carries no rotation
 _NEAR_HALF_TURN = 0.02  # |cos(Δθ/2)| below this a pair is a half turn

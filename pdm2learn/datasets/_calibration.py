@@ -3,12 +3,11 @@
 import numpy as np
 from sklearn.utils import Bunch, check_random_state
 
+from pdm2learn._layout import THETA_STD
 from pdm2learn.simulation import VirtualSensor
 from pdm2learn.simulation._rig import CalibrationRig, filament_waveforms
 
 __all__ = ["make_calibration"]
-
-THETA_STD = float(np.deg2rad(0.05))  # rad
 
 
 def make_calibration(

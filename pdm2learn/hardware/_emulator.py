@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pdm2learn._layout import THETA_STD
 from pdm2learn.hardware._emulated_marlin import FLAVOURS, EmulatedMarlin
 from pdm2learn.hardware._emulated_sensor import EmulatedSensorController
 from pdm2learn.simulation import RigScene, make_scene
@@ -32,8 +33,6 @@ from pdm2learn.simulation import RigScene, make_scene
 __all__ = ["Faults", "RigEmulator"]
 
 logger = logging.getLogger("pdm2learn.hardware.emulator")
-
-THETA_STD = math.radians(0.05)  # rad
 
 
 @dataclass

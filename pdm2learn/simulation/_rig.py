@@ -27,11 +27,11 @@ from scipy.special import erf
 from sklearn.utils import check_random_state
 
 from pdm2learn import _layout
+from pdm2learn._layout import THETA_STD
 from pdm2learn.simulation._materials import get_material
+from pdm2learn.simulation._scaled_shots import scaled_shots
 
 __all__ = ["CalibrationRig", "filament_waveforms"]
-
-THETA_STD = float(np.deg2rad(0.05))  # rad, turntable precision
 
 
 def _unit(x):
@@ -325,16 +325,5 @@ def filament_waveforms(sensor, distance, amplitude, filament_radius, rng):
     waveforms : ndarray of shape (n, n_samples)
     """
     lead = get_material("graphite")
-    oa_gain, us_gain = sensor.oa_gain, sensor.us_gain
     us_share = np.clip(2 * filament_radius / 0.75, 0, 1) * amplitude**0.25
-    waveforms = np.empty((len(distance), sensor.n_samples))
-    try:
-        for i in range(len(distance)):
-            sensor.oa_gain = oa_gain * amplitude[i]
-            sensor.us_gain = us_gain * us_share[i]
-            waveforms[i] = sensor.acquire(
-                distance[i : i + 1], lead, random_state=rng
-            )[0]
-    finally:
-        sensor.oa_gain, sensor.us_gain = oa_gain, us_gain
-    return waveforms
+    return scaled_shots(sensor, distance, lead, amplitude, us_share, rng)

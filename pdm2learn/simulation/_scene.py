@@ -18,16 +18,20 @@ import numpy as np
 import pandas as pd
 from sklearn.utils import check_random_state
 
+from pdm2learn._layout import THETA_STD
 from pdm2learn.simulation._materials import get_material
 from pdm2learn.simulation._rig import _rotation, _unit
+from pdm2learn.simulation._scaled_shots import scaled_shots
 from pdm2learn.simulation._sensor import VirtualSensor
 
 __all__ = ["Box", "Cylinder", "Sphere", "VirtualScanner", "render_hits"]
 
 _MISS = np.inf
-THETA_STD = float(np.deg2rad(0.05))  # rad
 US_ACCEPTANCE = float(np.deg2rad(12.0))  # rad
 MAX_RANGE = 30.0  # mm: farther surfaces leave no echo in a record worth modelling
+# The target of a shot that hits nothing, rendered with both gains at 0: any
+# material would do; this is the sensor's reference target.
+_SILENT = "aluminium_block"
 
 
 @dataclass(frozen=True)
@@ -245,19 +249,17 @@ def render_hits(sensor, objects, distance, incidence, which, us_acceptance, rng)
     -------
     waveforms : ndarray of shape (n, n_samples)
     """
-    gains = sensor.oa_gain, sensor.us_gain
-    waveforms = np.empty((len(distance), sensor.n_samples))
-    try:
-        for i in range(len(distance)):
-            if which[i] < 0 or distance[i] > MAX_RANGE:
-                sensor.oa_gain = sensor.us_gain = 0.0
-                material, d = "aluminium_block", MAX_RANGE
-            else:
-                sensor.oa_gain = gains[0] * np.cos(incidence[i])
-                fall_off = np.exp(-((incidence[i] / us_acceptance) ** 2))
-                sensor.us_gain = gains[1] * fall_off
-                material, d = get_material(objects[which[i]].material), distance[i]
-            waveforms[i] = sensor.acquire([d], material, random_state=rng)[0]
-    finally:
-        sensor.oa_gain, sensor.us_gain = gains
-    return waveforms
+    miss = (np.asarray(which) < 0) | (np.asarray(distance) > MAX_RANGE)
+    incidence = np.where(miss, 0.0, incidence)  # a miss has no incidence angle
+    material = [
+        _SILENT if out else get_material(objects[k].material)
+        for out, k in zip(miss, which, strict=True)
+    ]
+    return scaled_shots(
+        sensor,
+        np.where(miss, MAX_RANGE, distance),
+        material,
+        np.where(miss, 0.0, np.cos(incidence)),
+        np.where(miss, 0.0, np.exp(-((incidence / us_acceptance) ** 2))),
+        rng,
+    )

@@ -14,7 +14,8 @@ import numpy as np
 
 from pdm2learn import _layout
 from pdm2learn.simulation._rig import _rotation, _unit
-from pdm2learn.simulation._scene import MAX_RANGE
+from pdm2learn.simulation._scaled_shots import scaled_shots
+from pdm2learn.simulation._scene import _SILENT, MAX_RANGE
 
 __all__ = ["RigScene", "background", "sensor_frame"]
 
@@ -32,12 +33,7 @@ def _jsonable(value):
 
 def background(sensor, rng):
     """A shot that hits nothing in range: the sensor's reverberation and noise."""
-    gains = sensor.oa_gain, sensor.us_gain
-    sensor.oa_gain = sensor.us_gain = 0.0
-    try:
-        return sensor.acquire([MAX_RANGE], random_state=rng)[0]
-    finally:
-        sensor.oa_gain, sensor.us_gain = gains
+    return scaled_shots(sensor, [MAX_RANGE], _SILENT, [0.0], [0.0], rng)[0]
 
 
 def sensor_frame(v):

@@ -5,11 +5,10 @@ import time
 
 import numpy as np
 
+from pdm2learn._layout import THETA_STD
 from pdm2learn.sources._base import Source
 
 __all__ = ["VirtualRig"]
-
-THETA_STD = math.radians(0.05)  # rad, the emulator's table positioning error
 
 
 class _Pose:
