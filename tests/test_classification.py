@@ -446,3 +446,13 @@ def test_series_beyond_any_physical_scale_raise():
     X = np.random.default_rng(0).standard_normal((6, 64)) * 1e160
     with pytest.raises(ValueError, match=r"The series hold values up to .*rescale"):
         SFA(window_size=16).fit(X)
+
+
+@pytest.mark.parametrize("bad", [0.0, 1.5, True, "long"])
+def test_max_window_parsed_as_window_size(bad):
+    # One rule for both: an int in samples or a float fraction of the length.
+    X, y = np.random.default_rng(0).normal(size=(6, 40)), np.repeat([0, 1], 3)
+    with pytest.raises(ValueError, match=r"max_window must be an int \(samples\)"):
+        BOSSEnsemble(max_window=bad).fit(X, y)
+    grid = BOSSEnsemble(min_window=4, max_window=0.5)._window_grid(40)
+    assert grid[-1] == 20

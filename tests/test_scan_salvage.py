@@ -25,6 +25,7 @@ from pdm2learn.hardware import (
     ScanPlan,
     SensorLink,
     Turntable,
+    Waveform,
 )
 
 FAST = {"boot_timeout": 2.0, "probe_after": 0.3, "resend_ok_wait": 0.1, "timeout": 3.0}
@@ -195,6 +196,10 @@ def test_scan_records_only_the_given_indices():
     assert [(s.shot, s.point, s.repeat) for s in shots] == [(1, 0, 1), (2, 1, 0),
                                                             (5, 2, 1)]  # fmt: skip
     np.testing.assert_allclose([s.position[0] for s in shots], [200, 210, 220])
+    # Each shot carries the sensor's waveform as delivered, with its metadata.
+    assert all(isinstance(s.waveform, Waveform) for s in shots)
+    assert [s.waveform.samples.shape for s in shots] == [(500,)] * 3
+    assert len({s.waveform.seq for s in shots}) == 3
 
 
 @pytest.mark.parametrize("size", [1, 8, 20, 47])

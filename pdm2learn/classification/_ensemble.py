@@ -24,6 +24,7 @@ from pdm2learn.classification._sfa import (
     select_values,
     value_codes,
     window_coefficients,
+    window_samples,
 )
 
 __all__ = ["BOSSEnsemble"]
@@ -274,15 +275,7 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         self.n_jobs = n_jobs
 
     def _window_grid(self, n_timepoints):
-        if isinstance(self.max_window, numbers.Integral):
-            longest = int(self.max_window)
-        elif isinstance(self.max_window, numbers.Real) and 0 < self.max_window <= 1:
-            longest = int(self.max_window * n_timepoints)
-        else:
-            raise ValueError(
-                "max_window must be an int (samples) or a float in (0, 1] "
-                f"(fraction of the series length), got {self.max_window!r}."
-            )
+        longest = window_samples(self.max_window, n_timepoints, "max_window")
         longest = min(longest, n_timepoints)
         if not 2 <= self.min_window <= longest:
             raise ValueError(

@@ -29,17 +29,27 @@ def check_series(estimator, X, reset):
     return X
 
 
+def window_samples(value, n_timepoints, name):
+    """Samples from an int (samples) or a float in (0, 1] (fraction of the series).
+
+    A fraction is rounded to whole samples, and to at least 2: the shortest
+    window that has a Fourier coefficient beyond the mean.
+    """
+    if isinstance(value, bool):
+        pass  # a bool is an Integral, but no window length
+    elif isinstance(value, numbers.Integral):
+        return int(value)
+    elif isinstance(value, numbers.Real) and 0 < value <= 1:
+        return max(2, round(value * n_timepoints))
+    raise ValueError(
+        f"{name} must be an int (samples) or a float in (0, 1] (fraction of the "
+        f"series length), got {value!r}."
+    )
+
+
 def resolve_window(window_size, n_timepoints):
-    """Window length in samples from an int (samples) or a float (fraction)."""
-    if isinstance(window_size, numbers.Integral) and not isinstance(window_size, bool):
-        window = int(window_size)
-    elif isinstance(window_size, numbers.Real) and 0 < window_size <= 1:
-        window = max(2, round(window_size * n_timepoints))
-    else:
-        raise ValueError(
-            "window_size must be an int (samples) or a float in (0, 1] (fraction "
-            f"of the series length), got {window_size!r}."
-        )
+    """Window length in samples of a ``window_size`` parameter, checked."""
+    window = window_samples(window_size, n_timepoints, "window_size")
     if window < 2:
         raise ValueError(f"window_size must be at least 2 samples, got {window}.")
     if window > n_timepoints:

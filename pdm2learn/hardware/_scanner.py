@@ -10,6 +10,7 @@ from sklearn.utils import Bunch
 
 from pdm2learn.hardware._gcode import check_feedrate
 from pdm2learn.hardware._plans import LABEL_BYTES, ScanPlan
+from pdm2learn.hardware._sensor_link import Waveform
 
 __all__ = ["Scanner", "Shot"]
 
@@ -33,21 +34,10 @@ class Shot:
         Stage position read back (``M400`` then ``M114``) in mm.
     angle : float
         Turntable angle read back in rad.
-    waveform : ndarray of int16
-        ADC codes (times ``lsb`` of the controller: volts).
-    fs : float
-        Sample rate in Hz.
-    seq : int
-        Frame sequence number.
-    t_trigger : float
-        Trigger time in s since the sensor controller booted.
-    t_host : float
-        Host time (Unix s) when the waveform arrived.
-    n_average : int
-    clipped : bool
-    lost_frames : tuple of int
-        Frames lost on the link while this shot was acquired (lost waveforms
-        were acquired again; see :attr:`Waveform.lost`).
+    waveform : Waveform
+        What the sensor controller delivered: ADC codes (``samples``), sample
+        rate, sequence number, trigger and host times, averaging, clipping and
+        the frames lost on the link meanwhile (``lost``).
     """
 
     shot: int
@@ -56,24 +46,18 @@ class Shot:
     plan: dict
     position: np.ndarray
     angle: float
-    waveform: np.ndarray
-    fs: float
-    seq: int
-    t_trigger: float
-    t_host: float
-    n_average: int
-    clipped: bool
-    lost_frames: tuple
+    waveform: Waveform
 
     def record(self):
         """The shot as a row of the shot table (docs/shots.md) plus its waveform."""
         sx, sy, sz = (float(v) for v in self.position)
+        wave = self.waveform
         return {
             "shot": self.shot, "point": self.point, "repeat": self.repeat,
             **self.plan, "sx": sx, "sy": sy, "sz": sz, "theta": float(self.angle),
-            "seq": self.seq, "t_trigger": self.t_trigger, "t_host": self.t_host,
-            "n_average": self.n_average, "clipped": self.clipped,
-            "waveforms": self.waveform,
+            "seq": wave.seq, "t_trigger": wave.t_trigger, "t_host": wave.t_host,
+            "n_average": wave.n_average, "clipped": wave.clipped,
+            "waveforms": wave.samples,
         }  # fmt: skip
 
 
@@ -199,14 +183,10 @@ class Scanner:
             if point != here_point:
                 here, here_point = self._go(plan, point), point
             position, read_angle = here
-            wave = self.sensor.acquire(software_trigger=self.software_trigger)
             yield Shot(
                 shot=index, point=point, repeat=repeat, plan=plan.point(point),
-                position=position, angle=read_angle, waveform=wave.samples,
-                fs=wave.fs, seq=wave.seq,
-                t_trigger=wave.t_trigger, t_host=wave.t_host,
-                n_average=wave.n_average, clipped=wave.clipped,
-                lost_frames=wave.lost,
+                position=position, angle=read_angle,
+                waveform=self.sensor.acquire(software_trigger=self.software_trigger),
             )  # fmt: skip
 
     def _go(self, plan, point):
@@ -313,8 +293,8 @@ class Scanner:
                         )
                     elif shot.shot == todo[0]:  # the sensor is configured now
                         self._check_same(path, writer.attrs, self._measured())
-                    writer.append(shot.record(), shot.lost_frames)
-                    lost.extend(shot.lost_frames)
+                    writer.append(shot.record(), shot.waveform.lost)
+                    lost.extend(shot.waveform.lost)
                     if progress is not None:
                         progress(len(writer), total)
                 n_recorded = len(writer) if writer is not None else 0
