@@ -218,7 +218,7 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         Class labels.
     estimators_ : list of BOSSClassifier
         The fitted members.
-    member_accuracies_ : ndarray of shape (n_estimators_,)
+    member_accuracies_ : ndarray of shape ``(n_estimators_,)``
         Leave-one-out training accuracy of each member.
     train_accuracy_ : float
         Accuracy of the members' majority vote of their leave-one-out

@@ -29,11 +29,11 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
 
     Attributes
     ----------
-    variances_ : ndarray of shape (n_features_in_,)
+    variances_ : ndarray of shape ``(n_features_in_,)``
         Error variance per modality in mm² (``inf`` for one never observed).
     n_features_in_ : int
         Number of modalities.
-    feature_names_in_ : ndarray of shape (n_features_in_,)
+    feature_names_in_ : ndarray of shape ``(n_features_in_,)``
         Input column names, when the input had them.
 
     Examples

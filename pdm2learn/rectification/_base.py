@@ -66,10 +66,10 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
 
     Attributes
     ----------
-    maps_ : list of callable or None, of length n_features_in_
+    maps_ : list of callable or None, of length ``n_features_in_``
         The fitted map of each column (``None`` for a column that had no
         readings in training).
-    downweighted_ : ndarray of bool of shape (n_samples, n_features_in_)
+    downweighted_ : ndarray of bool of shape ``(n_samples, n_features_in_)``
         Over the training rows: ``True`` where the Huber fit down-weighted
         the reading (its residual was beyond 1.345 robust standard
         deviations). All ``False`` for ``loss="squared"`` and for missing
@@ -80,7 +80,7 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
         Sound speed in m/s at ``fit_temperature_`` and ``humidity``.
     n_features_in_ : int
         Number of input columns (ToF modalities).
-    feature_names_in_ : ndarray of shape (n_features_in_,)
+    feature_names_in_ : ndarray of shape ``(n_features_in_,)``
         Input column names, when the input had them.
     """
 

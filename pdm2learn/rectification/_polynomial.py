@@ -46,18 +46,18 @@ class PolynomialRectifier(BaseRectifier):
 
     Attributes
     ----------
-    coef_ : ndarray of shape (n_features_in_, degree + 1)
+    coef_ : ndarray of shape ``(n_features_in_, degree + 1)``
         Coefficients per input column, highest power first (``np.polyval``
         order), in mm/sⁱ for the power ``i``. ``NaN`` for a column that had no
         readings in training.
-    coef_covariance_ : ndarray of shape (n_features_in_, degree + 1, degree + 1)
+    coef_covariance_ : ndarray of shape ``(n_features_in_, degree + 1, degree + 1)``
         Covariance of each column's coefficients (that of the final weighted
         least-squares fit, scaled by its residual variance).
-    residual_std_ : ndarray of shape (n_features_in_,)
+    residual_std_ : ndarray of shape ``(n_features_in_,)``
         Weighted RMS training residual per column, in mm.
-    maps_ : list of callable or None, of length n_features_in_
+    maps_ : list of callable or None, of length ``n_features_in_``
         The fitted polynomial of each column.
-    downweighted_ : ndarray of bool of shape (n_samples, n_features_in_)
+    downweighted_ : ndarray of bool of shape ``(n_samples, n_features_in_)``
         Training readings the Huber fit down-weighted (all ``False`` for the
         squared loss).
     fit_temperature_ : float or None
@@ -66,7 +66,7 @@ class PolynomialRectifier(BaseRectifier):
         Sound speed in m/s at ``fit_temperature_`` and ``humidity``.
     n_features_in_ : int
         Number of input columns (ToF modalities).
-    feature_names_in_ : ndarray of shape (n_features_in_,)
+    feature_names_in_ : ndarray of shape ``(n_features_in_,)``
         Input column names, when the input had them.
 
     Examples
