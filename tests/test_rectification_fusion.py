@@ -526,7 +526,7 @@ def test_rectified_deviation_over_the_range(rectified_deviation, target, bound):
 
 # ------------------------------------ variance choices on independent draws
 
-# Sensor knobs of the study in docs/ranging.md: the paper's setup, the STM32's
+# Sensor knobs of the study in docs/rectification.md: the paper's setup, the STM32's
 # sampling rate, and twice the electronic noise.
 SENSORS = {"paper": {}, "fs=3.6 MHz": {"fs": 3.6e6}, "2× noise": {"noise_std": 0.1}}
 

@@ -38,7 +38,7 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
       warns and is reported ``NaN``;
     - the weight of each reading: ``sample_weight`` if given, else the inverse
       of its measurement variance, estimated from the repeated shots at each
-      commanded distance as ``variance`` says (``docs/ranging.md``,
+      commanded distance as ``variance`` says (``docs/rectification.md``,
       Rectification, compares the choices);
     - ``loss="huber"``: Huber's robust fit by iteratively reweighted least
       squares, reporting the readings it down-weighted in ``downweighted_``;

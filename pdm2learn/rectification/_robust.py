@@ -17,7 +17,7 @@ The residuals are compared in mm, not in units of each reading's measurement
 noise. A gross error inflates the spread of the shots at its own distance, so
 a residual standardised by that spread would pass for noise; and in a ranging
 calibration the residual is mostly the map's lack of fit, of a like size at
-every distance, rather than shot noise (docs/ranging.md). The measurement
+every distance, rather than shot noise (docs/rectification.md). The measurement
 weights still multiply the robust ones in each fit.
 """
 
