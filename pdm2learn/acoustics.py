@@ -31,7 +31,9 @@ def _water_mole_fraction(temperature, humidity, pressure_pa):
     return humidity / 100.0 * enhancement * saturation / pressure_pa
 
 
-def sound_speed(temperature=20.0, humidity=50.0, pressure=_STANDARD_PRESSURE_KPA):
+def sound_speed(
+    temperature=20.0, humidity=50.0, pressure=_STANDARD_PRESSURE_KPA
+) -> float | np.ndarray:
     """Speed of sound in humid air.
 
     Parameters

@@ -11,7 +11,7 @@ __all__ = ["make_ranging_pipeline"]
 
 def make_ranging_pipeline(
     fs, tof="cross-correlation", rectifier="polynomial", **params
-):
+) -> Pipeline:
     """Build the paper's ranging chain as a scikit-learn ``Pipeline``.
 
     Steps: ``bandpass`` (:class:`~pdm2learn.preprocessing.BandPassFilter`),

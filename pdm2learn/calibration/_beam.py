@@ -1,5 +1,7 @@
 """Beam direction ``v`` from tip scans (paper §IV-F1 and eq. 13)."""
 
+from typing import Self
+
 import numpy as np
 from scipy.optimize import least_squares
 from sklearn.base import BaseEstimator
@@ -120,7 +122,7 @@ class BeamCalibrator(BaseEstimator):
         self.stage_std = stage_std
         self.depth_std = depth_std
 
-    def fit(self, points, y=None):
+    def fit(self, points, y=None) -> Self:
         """Estimate ``v`` from the ``tip`` rows of a centre-point table.
 
         Parameters
@@ -149,7 +151,7 @@ class BeamCalibrator(BaseEstimator):
         self.v_ = v
         return self
 
-    def transform(self, points):
+    def transform(self, points) -> np.ndarray:
         """Points ``S + d·v`` of a table with ``d``, ``sx``, ``sy``, ``sz`` (mm).
 
         Returns

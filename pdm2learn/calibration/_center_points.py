@@ -11,7 +11,7 @@ __all__ = ["amplitude_scatter", "center_points", "raw_points"]
 RAW_COLUMNS = ("frame", "kind", "theta", "d", *STAGE, "amplitude")
 
 
-def raw_points(shots, waveforms, pipeline, fs, window=(-4e-6, 4e-6)):
+def raw_points(shots, waveforms, pipeline, fs, window=(-4e-6, 4e-6)) -> pd.DataFrame:
     """Depth and OA amplitude of every raw shot of a rig scan.
 
     The depth is the ranging pipeline's rectified OA distance; the amplitude
@@ -97,7 +97,7 @@ def raw_points(shots, waveforms, pipeline, fs, window=(-4e-6, 4e-6)):
 def center_points(
     raw, threshold=0.5, min_points=2, stage_std=0.02, amplitude_std=None,
     weighting="excess",
-):  # fmt: skip
+) -> pd.DataFrame:  # fmt: skip
     """Centre points of tip and edge frames, with their covariances.
 
     In each group — a whole frame for ``kind="tip"`` (one centre per frame),
@@ -283,7 +283,7 @@ def _amplitude_gradient(stage, amplitude):
     return slope
 
 
-def amplitude_scatter(groups, threshold=0.5, stage_std=0.02):
+def amplitude_scatter(groups, threshold=0.5, stage_std=0.02) -> float:
     """Relative amplitude noise of one shot beyond the landing error, from a scan.
 
     Each group's kept amplitudes (at least ``threshold`` × its peak, with a

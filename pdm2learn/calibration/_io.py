@@ -24,7 +24,7 @@ def _number(value):
     return None if value is None else float(value)
 
 
-def save_calibration(calibrator, path, **info):
+def save_calibration(calibrator, path, **info) -> Path:
     """Write a fitted :class:`TurntableCalibrator` to a JSON file.
 
     The file holds the beam direction ``v``, the turntable axis ``n`` and
@@ -99,7 +99,7 @@ def save_calibration(calibrator, path, **info):
     return path
 
 
-def load_calibration(path):
+def load_calibration(path) -> TurntableCalibrator:
     """Read a calibration written by :func:`save_calibration`.
 
     Returns

@@ -1,4 +1,4 @@
-"""Validation of centre-point tables: the contract of DESIGN.md, with fixes."""
+"""Validation of centre-point tables: the columns the calibrators need, with fixes."""
 
 import numbers
 

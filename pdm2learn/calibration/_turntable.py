@@ -1,5 +1,7 @@
 """Beam direction, turntable axis and centre from rig scans (paper §IV, eqs. 5–12)."""
 
+from typing import Self
+
 import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
@@ -194,7 +196,7 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
         self.theta_std = theta_std
         self.check_fit = check_fit
 
-    def fit(self, points, y=None):
+    def fit(self, points, y=None) -> Self:
         """Calibrate ``v``, ``n`` and ``X_R`` from a centre-point table.
 
         Parameters
@@ -283,7 +285,7 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
             return None
         return fit.chi2_, fit.dof_
 
-    def transform(self, points):
+    def transform(self, points) -> pd.DataFrame:
         """Points in the turntable (object) frame.
 
         ``X = S + d v`` is rotated back by the turntable reading and expressed
@@ -321,7 +323,7 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
         local = np.einsum("nij,nj->ni", back, world - self.center_)
         return local @ object_basis(self.n_)
 
-    def get_feature_names_out(self, input_features=None):
+    def get_feature_names_out(self, input_features=None) -> np.ndarray:
         """Output column names: ``x``, ``y``, ``z``."""
         check_is_fitted(self)
         return np.asarray(["x", "y", "z"], dtype=object)
@@ -331,7 +333,7 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
         tags.input_tags.two_d_array = False
         return tags
 
-    def axis_std(self, height):
+    def axis_std(self, height) -> float:
         """Standard deviation of the calibrated axis position at a stage height.
 
         The turntable axis is measured where the filament was scanned and

@@ -1,5 +1,7 @@
 """Bag of SFA Symbols (BOSS): one histogram of words per series (Schäfer 2015)."""
 
+from typing import Self
+
 import numpy as np
 from scipy import sparse
 from sklearn.base import BaseEstimator, TransformerMixin
@@ -259,7 +261,7 @@ def nearest(distances, priority, shared=None):
     return np.where(distances == best, priority, -1).argmax(axis=-1)
 
 
-def boss_distance(A, B):
+def boss_distance(A, B) -> np.ndarray:
     """BOSS distance from each query histogram to each reference histogram.
 
     ``d(a, b) = Σ_{w : a(w) > 0} (a(w) − b(w))²``: only the words present in the
@@ -360,7 +362,7 @@ class BOSS(TransformerMixin, BaseEstimator):
         self.numerosity_reduction = numerosity_reduction
         self.sparse = sparse
 
-    def fit(self, X, y=None):
+    def fit(self, X, y=None) -> Self:
         """Learn the SFA breakpoints and the vocabulary.
 
         Parameters
@@ -376,7 +378,7 @@ class BOSS(TransformerMixin, BaseEstimator):
         self._fit(X)
         return self
 
-    def fit_transform(self, X, y=None):
+    def fit_transform(self, X, y=None) -> sparse.csr_matrix | np.ndarray:
         """Fit, and return the training histograms (words computed once).
 
         Parameters
@@ -404,7 +406,7 @@ class BOSS(TransformerMixin, BaseEstimator):
         self._n_features_out = self.vocabulary_.size
         return histograms
 
-    def transform(self, X):
+    def transform(self, X) -> sparse.csr_matrix | np.ndarray:
         """Histogram of each series' words over the training vocabulary.
 
         Parameters
@@ -425,7 +427,7 @@ class BOSS(TransformerMixin, BaseEstimator):
     def _output(self, histograms):
         return histograms if self.sparse else histograms.toarray()
 
-    def get_feature_names_out(self, input_features=None):
+    def get_feature_names_out(self, input_features=None) -> np.ndarray:
         """Each output column's word, in letters ('a' is the lowest bin).
 
         Parameters

@@ -1,5 +1,7 @@
 """1-nearest-neighbour classification of BOSS histograms (one parameter set)."""
 
+from typing import Self
+
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils import check_random_state
@@ -98,7 +100,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
         self.norm_mean = norm_mean
         self.random_state = random_state
 
-    def fit(self, X, y):
+    def fit(self, X, y) -> Self:
         """Build the training histograms.
 
         Parameters
@@ -141,7 +143,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
                             self.alphabet_size, [length])  # fmt: skip
         return codes[length]
 
-    def leave_one_out_score(self, X):
+    def leave_one_out_score(self, X) -> float:
         """Leave-one-out 1-NN accuracy on the training series.
 
         Parameters
@@ -173,7 +175,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
                                             self.histograms_)  # fmt: skip
         return nearest(distances, self.priority_, shared)
 
-    def predict_proba(self, X):
+    def predict_proba(self, X) -> np.ndarray:
         """One-hot class of the nearest training series.
 
         Parameters
@@ -192,7 +194,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
         proba[np.arange(X.shape[0]), self.y_index_[found]] = 1.0
         return proba
 
-    def predict(self, X):
+    def predict(self, X) -> np.ndarray:
         """Label of the nearest training series.
 
         Parameters

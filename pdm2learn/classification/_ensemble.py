@@ -1,6 +1,7 @@
 """The BOSS ensemble (Schäfer 2015): many BOSS 1-NN members, majority vote."""
 
 import numbers
+from typing import Self
 
 import numpy as np
 from joblib import effective_n_jobs
@@ -314,7 +315,7 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
             for length in self.word_lengths:
                 check_word(min(length, available), self.alphabet_size, shortest, norm)
 
-    def fit(self, X, y):
+    def fit(self, X, y) -> Self:
         """Search the parameter space and keep the accurate members.
 
         Parameters
@@ -394,7 +395,7 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
             estimator.n_features_in_ = n_timepoints
         return member
 
-    def predict_proba(self, X):
+    def predict_proba(self, X) -> np.ndarray:
         """Fraction of the members voting for each class.
 
         Parameters
@@ -421,7 +422,7 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
             proba[np.arange(X.shape[0]), member_votes] += 1.0
         return proba / votes.shape[0]
 
-    def predict(self, X):
+    def predict(self, X) -> np.ndarray:
         """Majority vote of the members (the lowest class label on a tie).
 
         Parameters

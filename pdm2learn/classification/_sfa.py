@@ -1,6 +1,7 @@
 """Symbolic Fourier Approximation (SFA) of sliding windows (Schäfer 2015)."""
 
 import numbers
+from typing import Self
 
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
@@ -352,7 +353,7 @@ class SFA(TransformerMixin, BaseEstimator):
         self.alphabet_size = alphabet_size
         self.norm_mean = norm_mean
 
-    def fit(self, X, y=None):
+    def fit(self, X, y=None) -> Self:
         """Learn the MCB breakpoints from the disjoint training windows.
 
         Parameters
@@ -376,7 +377,7 @@ class SFA(TransformerMixin, BaseEstimator):
         )
         return self
 
-    def symbols(self, X):
+    def symbols(self, X) -> np.ndarray:
         """Symbols of every window, shape (n_series, n_windows, word_length).
 
         Parameters
@@ -394,7 +395,7 @@ class SFA(TransformerMixin, BaseEstimator):
         values = fourier_values(X, self.window_size_, self.word_length, self.norm_mean)
         return symbolize(values, self.breakpoints_)
 
-    def transform(self, X):
+    def transform(self, X) -> np.ndarray:
         """Word of every sliding window, as an integer code.
 
         Parameters

@@ -67,7 +67,7 @@ class SktimeClassifier(BaseClassifier):
         return proba[:, columns]
 
     @classmethod
-    def get_test_params(cls, parameter_set="default"):
+    def get_test_params(cls, parameter_set="default") -> list:
         """Small parameter sets for sktime's own estimator checks."""
         from pdm2learn.classification._boss_classifier import BOSSClassifier
         from pdm2learn.classification._ensemble import BOSSEnsemble

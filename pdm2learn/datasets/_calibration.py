@@ -23,7 +23,7 @@ def make_calibration(
     fs=10e6,
     random_state=None,
     **sensor_params,
-):
+) -> Bunch:
     """Simulate a calibration run of the pencil-lead rig.
 
     Tip frames (horizontal filament, tip toward the sensor) at ``tip_depths``

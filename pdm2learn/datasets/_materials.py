@@ -21,7 +21,7 @@ def make_materials(
     adc_bits=12,
     random_state=None,
     **sensor_params,
-):
+) -> Bunch:
     """Simulate a material/structure classification experiment.
 
     Each target is placed at the focus (the paper adjusts the height so the

@@ -22,7 +22,7 @@ def make_object_scan(
     fs=10e6,
     random_state=None,
     **sensor_params,
-):
+) -> Bunch:
     """Simulate a turntable contour scan of one object.
 
     The sensor stays at one height and tracks the surface in Y at

@@ -28,7 +28,7 @@ def make_ranging(
     tilt_x=0.0,
     tilt_y=0.0,
     **sensor_params,
-):
+) -> Bunch:
     """Simulate a ranging experiment: waveforms of a target at known distances.
 
     Reproduces the paper's experiments by default: an aluminium block (OA and US)

@@ -571,7 +571,7 @@ class ScanWaveforms:
             yield self[start : start + size]
 
 
-def load_scan(path, salvage=False):
+def load_scan(path, salvage=False) -> Bunch:
     """Read a scan file lazily, after checking its integrity.
 
     The check compares the file's size with the size its HDF5 superblock
@@ -737,7 +737,7 @@ def _stored(array):
     return array
 
 
-def save_scan(path, data, **attrs):
+def save_scan(path, data, **attrs) -> Path:
     """Write shots to a scan file in one go.
 
     Parameters

@@ -7,7 +7,7 @@ import numpy as np
 __all__ = ["load_ts", "save_ts"]
 
 
-def load_ts(path, dtype=np.float64):
+def load_ts(path, dtype=np.float64) -> tuple:
     """Read a univariate, equal-length ``.ts`` file.
 
     The format (sktime/aeon, UCR/UEA archive): ``#`` comment lines, ``@`` header
@@ -124,7 +124,7 @@ def _values(path, number, row, dtype):
         ) from None
 
 
-def save_ts(path, X, y=None, problem_name="pdm2learn"):
+def save_ts(path, X, y=None, problem_name="pdm2learn") -> Path:
     """Write univariate, equal-length series (and labels) as a ``.ts`` file.
 
     Parameters

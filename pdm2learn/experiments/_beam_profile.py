@@ -8,6 +8,8 @@ depth of focus. The paper scans a 0.7 mm copper wire for the ultrasound (US)
 and a 0.4 mm tungsten wire for the optoacoustic (OA) modality, from 6 to 18 mm.
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pandas as pd
 from scipy import signal
@@ -20,6 +22,9 @@ from pdm2learn.simulation import (
     VirtualSensor,
     get_material,
 )
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["PAPER_BEAM_PROFILE", "beam_profile_experiment", "plot_beam_profile"]
 
@@ -170,7 +175,7 @@ def beam_profile_experiment(
     window=5e-6,
     random_state=None,
     **sensor_params,
-):
+) -> Bunch:
     """Wire scans across the beam at several distances, as in the paper (§V-B).
 
     For each modality a wire (by default the paper's: a 0.7 mm copper wire for
@@ -332,7 +337,7 @@ def _summarise(profiles, modality, wire):
     }  # fmt: skip
 
 
-def plot_beam_profile(result):
+def plot_beam_profile(result) -> "Figure":
     """Beam maps, lateral profiles at the focus and depth of focus (paper Figs. 8c, 9c).
 
     One row per modality: the mean amplitude over distance × lateral offset

@@ -91,7 +91,7 @@ def calibration_errors(v, n, center, truth):
     return angle(v, truth["v"]), angle(n, truth["n"]), distance
 
 
-def calibration_experiment(seeds=100, rig=None, **design):
+def calibration_experiment(seeds=100, rig=None, **design) -> pd.DataFrame:
     """Monte-Carlo study of the calibration on centre-point draws.
 
     Each seed draws a centre-point table of the design with
@@ -141,7 +141,9 @@ def calibration_experiment(seeds=100, rig=None, **design):
     return pd.DataFrame(rows, columns=[*columns, "v_std", "n_std", "center_std"])
 
 
-def calibration_table(calibrator=None, fs=10e6, random_state=0, **design):
+def calibration_table(
+    calibrator=None, fs=10e6, random_state=0, **design
+) -> pd.DataFrame:
     """The analogue of the paper's Table I: calibrated ``v``, ``n``, ``X_R`` ± 1σ.
 
     Parameters
@@ -184,7 +186,7 @@ def calibration_table(calibrator=None, fs=10e6, random_state=0, **design):
     )
 
 
-def format_calibration_table(table, truth=None):
+def format_calibration_table(table, truth=None) -> str:
     """Text of a :func:`calibration_table`, laid out like the paper's Table I.
 
     Parameters

@@ -2,7 +2,7 @@
 
 import numpy as np
 from sklearn.base import clone
-from sklearn.metrics import confusion_matrix
+from sklearn.metrics import ConfusionMatrixDisplay, confusion_matrix
 from sklearn.model_selection import StratifiedShuffleSplit
 from sklearn.utils import Bunch
 from sklearn.utils.parallel import Parallel, delayed
@@ -27,7 +27,7 @@ def material_experiment(
     classifier=None,
     n_jobs=None,
     random_state=None,
-):
+) -> Bunch:
     """Repeated random 3:1 train/test splits, averaged confusion matrix.
 
     As in the paper: the records are split at random into training and test
@@ -85,7 +85,7 @@ def material_experiment(
     )
 
 
-def plot_material_confusion(result, title=None, ax=None):
+def plot_material_confusion(result, title=None, ax=None) -> ConfusionMatrixDisplay:
     """Plot the averaged confusion matrix (the paper's Fig. 11 style).
 
     Parameters
@@ -99,8 +99,6 @@ def plot_material_confusion(result, title=None, ax=None):
     -------
     display : sklearn.metrics.ConfusionMatrixDisplay
     """
-    from sklearn.metrics import ConfusionMatrixDisplay
-
     display = ConfusionMatrixDisplay(result.confusion, display_labels=result.labels)
     display.plot(ax=ax, values_format=".2f", xticks_rotation=45, colorbar=False)
     display.ax_.set_title(

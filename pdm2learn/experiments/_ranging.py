@@ -1,16 +1,21 @@
 """The paper's ranging experiment (§V-A/B): fit on one draw, score on another."""
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pandas as pd
 
 from pdm2learn.pipeline import make_ranging_pipeline
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["plot_ranging", "ranging_experiment"]
 
 MODALITIES = ("oa", "us")
 
 
-def ranging_experiment(train, test, **params):
+def ranging_experiment(train, test, **params) -> pd.DataFrame:
     """Fit the ranging pipeline on one draw and evaluate it on another.
 
     Parameters
@@ -63,7 +68,7 @@ def ranging_experiment(train, test, **params):
     return pd.DataFrame(results)
 
 
-def plot_ranging(results, modality, title=None):
+def plot_ranging(results, modality, title=None) -> "Figure":
     """Measured vs real distance and the raw/rectified deviations (paper Figs. 8–9).
 
     Parameters

@@ -32,7 +32,7 @@ def reconstruct_object(
     rig=None,
     fs=10e6,
     random_state=None,
-):
+) -> Bunch:
     """Scan and reconstruct one object through the whole chain.
 
     Ranging pipeline fitted on a ranging draw → calibration from a virtual rig
@@ -94,7 +94,9 @@ def reconstruct_object(
     )
 
 
-def plot_household_objects(results=None, path=None, n_angles=120, random_state=0):
+def plot_household_objects(
+    results=None, path=None, n_angles=120, random_state=0
+) -> tuple:
     """The paper's household-object figure: reconstructed contours of six objects.
 
     OA points are marked ``□`` (red) and US points ``×`` (blue), with lines

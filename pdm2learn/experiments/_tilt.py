@@ -8,6 +8,8 @@ tilted faces, so any change the tilt makes to the pulses shows up as a
 deviation (or a lost echo) rather than being fitted away.
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pandas as pd
 from sklearn.utils import Bunch, check_random_state
@@ -15,6 +17,9 @@ from sklearn.utils import Bunch, check_random_state
 from pdm2learn.datasets import make_ranging
 from pdm2learn.pipeline import make_ranging_pipeline
 from pdm2learn.simulation import FocusedAperture, TransducerModes
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = [
     "PAPER_MAX_TILT_DEVIATION",
@@ -52,7 +57,7 @@ def surface_angle_experiment(
     random_state=None,
     pipeline_params=None,
     **sensor_params,
-):
+) -> Bunch:
     """Range a tilted aluminium block with a pipeline fitted on the untilted one.
 
     The paper applies "the aforementioned ranging rectification", the one
@@ -179,7 +184,7 @@ def _summarise(shots):
     return pd.DataFrame(rows)
 
 
-def plot_surface_angle(result):
+def plot_surface_angle(result) -> "Figure":
     """Deviation against face angle at each distance (paper Fig. 10c–f).
 
     Rows: US, then OA; columns: the tilt axes. Each line is one distance, the

@@ -1,5 +1,7 @@
 """Inverse-variance fusion of the per-modality distances into one reading."""
 
+from typing import Self
+
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
@@ -48,7 +50,7 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
     def __init__(self, variances=None):
         self.variances = variances
 
-    def fit(self, X, y):
+    def fit(self, X, y) -> Self:
         """Measure each modality's error variance against the true distances.
 
         Parameters
@@ -88,7 +90,7 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
         self.variances_ = variances
         return self
 
-    def predict(self, X):
+    def predict(self, X) -> np.ndarray:
         """Fused distance per shot.
 
         Parameters
@@ -130,7 +132,7 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
         fused[~(total > 0)] = np.nan
         return fused
 
-    def transform(self, X):
+    def transform(self, X) -> np.ndarray:
         """The modalities and their fusion side by side.
 
         Parameters
@@ -147,7 +149,7 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
         X = self._validate_distances(X)
         return np.column_stack([X, self._fuse(X)])
 
-    def get_feature_names_out(self, input_features=None):
+    def get_feature_names_out(self, input_features=None) -> np.ndarray:
         """The input names (``d_oa``, ``d_us``) followed by ``d``.
 
         Columns fitted by position are ``d_oa``, ``d_us``: the rectifier's

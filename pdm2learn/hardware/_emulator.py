@@ -22,6 +22,7 @@ import math
 import threading
 import time
 from dataclasses import dataclass
+from typing import Self
 
 import numpy as np
 
@@ -201,13 +202,13 @@ class RigEmulator:
     def __exit__(self, *exc):
         self.stop()
 
-    def start(self):
+    def start(self) -> Self:
         """Start serving both devices; returns self."""
         self._motion.start()
         self._sensor.start()
         return self
 
-    def stop(self):
+    def stop(self) -> None:
         """Stop serving and close the pseudo-terminals."""
         self.stopping.set()
         for device in (self._motion, self._sensor):
@@ -215,23 +216,23 @@ class RigEmulator:
                 device.join(timeout=2.0)
             device.close()
 
-    def reset(self):
+    def reset(self) -> None:
         """Inject a reset of the motion board (as a DTR pulse would)."""
         self._motion.reboot()
 
-    def disconnect(self):
+    def disconnect(self) -> None:
         """Close both ports, as if the USB cables were pulled."""
         self._motion.close()
         self._sensor.close()
 
-    def record(self, event, text, **fields):
+    def record(self, event, text, **fields) -> None:
         """Append an event to :attr:`log` (thread-safe)."""
         entry = {"event": event, "text": text, "time": time.time(), **fields}
         with self._lock:
             self.log.append(entry)
         logger.debug("%s %s %s", event, text, fields or "")
 
-    def events(self, event):
+    def events(self, event) -> list:
         """Log entries of one kind."""
         with self._lock:
             return [e for e in self.log if e["event"] == event]
@@ -241,7 +242,7 @@ class RigEmulator:
         """Commanded turntable angle in rad (E moves not refused), without error."""
         return math.radians(self._motion.table_units * self.degrees_per_unit)
 
-    def true_pose(self, t=None):
+    def true_pose(self, t=None) -> np.ndarray:
         """True head position (mm) and table angle (rad) at ``time.monotonic()`` t.
 
         Returns

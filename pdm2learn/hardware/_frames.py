@@ -108,7 +108,7 @@ def _payload_size(kind, count):
 
 def encode_frame(
     kind, seq, payload=b"", *, tag=0, t_trigger=0, fs_hz=0, n_average=0, flags=0
-):
+) -> bytes:
     """Build the bytes of one frame.
 
     Parameters
@@ -196,7 +196,7 @@ class FrameParser:
         """Bytes held while waiting for the rest of a frame."""
         return len(self._buf)
 
-    def feed(self, data):
+    def feed(self, data) -> list:
         """Add received bytes; return the list of frames now complete."""
         buf = self._buf
         buf += data

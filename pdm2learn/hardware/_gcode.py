@@ -6,6 +6,7 @@ import re
 import time
 from collections import OrderedDict, deque
 from dataclasses import dataclass
+from typing import Self
 
 from pdm2learn.exceptions import (
     BoardReset,
@@ -73,7 +74,7 @@ class Reply:
     position: dict | None = None
 
 
-def parse_reply(text):
+def parse_reply(text) -> Reply:
     """Classify one line received from Marlin. Never raises for a ``str``."""
     s = text.strip()
     if s.startswith("ok"):
@@ -272,7 +273,7 @@ class GcodeMotion(SerialClient):
 
     # -- connection --------------------------------------------------------------
 
-    def connect(self):
+    def connect(self) -> Self:
         """Open the port (resetting the board), handshake and configure.
 
         Waits for ``start`` and the banner (or ``boot_timeout``), sends
@@ -370,7 +371,7 @@ class GcodeMotion(SerialClient):
 
     # -- commands ----------------------------------------------------------------
 
-    def send(self, command, timeout=None):
+    def send(self, command, timeout=None) -> list:
         """Send one G-code command and wait for its ``ok``.
 
         Parameters
@@ -545,14 +546,14 @@ class GcodeMotion(SerialClient):
 
     # -- motion ------------------------------------------------------------------
 
-    def home(self, axes="XYZ"):
+    def home(self, axes="XYZ") -> None:
         """Home the given axes (``G28``); the stock Chiron takes over a minute."""
         axes = "".join(sorted(set(axes.upper())))
         if not axes or set(axes) - set("XYZ"):
             raise ValueError(f"axes must be letters from 'XYZ', got {axes!r}.")
         self.send("G28" if axes == "XYZ" else "G28 " + " ".join(axes))
 
-    def move_to(self, x=None, y=None, z=None, feedrate=None):
+    def move_to(self, x=None, y=None, z=None, feedrate=None) -> None:
         """Linear move to absolute coordinates in mm at ``feedrate`` mm/s.
 
         Returns as soon as the firmware has queued the move; call :meth:`wait`
@@ -570,11 +571,11 @@ class GcodeMotion(SerialClient):
             words.append(f"F{check_feedrate(feedrate) * 60:.0f}")
         self.send(" ".join(words))
 
-    def wait(self):
+    def wait(self) -> None:
         """Block until all queued moves have finished (``M400``)."""
         self.send("M400")
 
-    def position(self):
+    def position(self) -> Position:
         """Wait for the moves to finish (``M400``), then read ``M114``.
 
         Returns

@@ -8,6 +8,7 @@ preview scan; the beam is taken to point along +y until it is calibrated.
 """
 
 import json
+from typing import Self
 
 import numpy as np
 
@@ -116,7 +117,7 @@ class ScanPlan:
     def __eq__(self, other):
         return isinstance(other, ScanPlan) and self.to_json() == other.to_json()
 
-    def point(self, i):
+    def point(self, i) -> dict:
         """The shot-table columns of plan point ``i`` (docs/shots.md)."""
         x, y, z = self.targets[i]
         return {
@@ -130,7 +131,7 @@ class ScanPlan:
     # -- general plans ------------------------------------------------------------
 
     @classmethod
-    def raster(cls, x, z, y, angle=0.0, name="raster"):
+    def raster(cls, x, z, y, angle=0.0, name="raster") -> Self:
         """X–Z raster at fixed ``y``: serpentine over ``x`` for each ``z``.
 
         Parameters
@@ -153,7 +154,7 @@ class ScanPlan:
                    rows=np.repeat(np.arange(z.size), x.size))  # fmt: skip
 
     @classmethod
-    def rotary(cls, angles, z, x, y, name="rotary"):
+    def rotary(cls, angles, z, x, y, name="rotary") -> Self:
         """Object scan at a fixed stage x and y: each height turns through ``angles``.
 
         Parameters
@@ -177,7 +178,7 @@ class ScanPlan:
 
     @classmethod
     def ranging(cls, distances=None, *, face_y=_CY, x=_CX, z=_layout.FACE_HEIGHT,
-                name="ranging"):  # fmt: skip
+                name="ranging") -> Self:  # fmt: skip
         """Distance sweep in front of a flat target (paper §V-B).
 
         The stage steps along y so that the target's front face (at stage
@@ -208,7 +209,7 @@ class ScanPlan:
     @classmethod
     def materials(cls, labels, records=40, *, distance=10.0, angles=None,
                   face_y=_CY - _layout.CAROUSEL_RADIUS, x=_CX,
-                  z=_layout.FACE_HEIGHT, name="materials"):  # fmt: skip
+                  z=_layout.FACE_HEIGHT, name="materials") -> Self:  # fmt: skip
         """Material records at the focus (paper §V-C): ``records`` per target.
 
         The targets stand on the turntable, one per sector; target ``k`` is
@@ -258,7 +259,7 @@ class ScanPlan:
         edge_radius=0.25, edge_depth=10.0, edge_height=_layout.EDGE_HEIGHT, edge_rows=7,
         row_spacing=1.0, row_span=3.0, row_step=0.1, angles=(0.0, np.pi),
         center=(_CX, _CY), name="calibration",
-    ):  # fmt: skip
+    ) -> Self:  # fmt: skip
         """The calibration-rig protocol (paper §IV-D): tip frames, then edge frames.
 
         Tip frames (a horizontal pencil lead, tip toward the sensor): at each
@@ -331,7 +332,7 @@ class ScanPlan:
 
     @classmethod
     def object(cls, angles=None, heights=(20.0,), *, radius=35.0, standoff=10.0,
-               center=(_CX, _CY), name="object"):  # fmt: skip
+               center=(_CX, _CY), name="object") -> Self:  # fmt: skip
         """Contour scan (paper §V-E): at each height, a full turn of the table.
 
         The stage stands ``standoff`` mm in front of a surface ``radius`` mm
@@ -358,7 +359,7 @@ class ScanPlan:
 
     @classmethod
     def wire(cls, depths=(8.0, 10.0, 12.0), *, span=3.0, step=0.02,
-             wire=(_CX, _CY), z=_layout.FACE_HEIGHT, name="wire"):  # fmt: skip
+             wire=(_CX, _CY), z=_layout.FACE_HEIGHT, name="wire") -> Self:  # fmt: skip
         """Line scans across a vertical wire (the lateral resolution, paper §V-A).
 
         At each depth, one ``row``: the stage crosses the wire in x over
@@ -388,7 +389,7 @@ class ScanPlan:
 
     @classmethod
     def angle(cls, angles=None, distance=10.0, *, face_y=_CY, x=_CX,
-              z=_layout.FACE_HEIGHT, name="angle"):  # fmt: skip
+              z=_layout.FACE_HEIGHT, name="angle") -> Self:  # fmt: skip
         """Surface-angle scan: the table turns a flat block under a fixed sensor.
 
         The block's front face contains the turntable axis, so turning the
@@ -415,7 +416,7 @@ class ScanPlan:
 
     # -- storage -----------------------------------------------------------------------
 
-    def to_json(self):
+    def to_json(self) -> str:
         """The plan as a JSON string (NaN distances as null)."""
         distances = [None if np.isnan(d) else float(d) for d in self.distances]
         return json.dumps(
@@ -433,7 +434,7 @@ class ScanPlan:
         )
 
     @classmethod
-    def from_json(cls, text):
+    def from_json(cls, text) -> Self:
         """Inverse of :meth:`to_json` (also takes the decoded mapping)."""
         d = json.loads(text) if isinstance(text, str | bytes) else text
         distances = d.get("distances")

@@ -2,6 +2,7 @@
 
 import logging
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,7 +49,7 @@ class Shot:
     angle: float
     waveform: Waveform
 
-    def record(self):
+    def record(self) -> dict:
         """The shot as a row of the shot table (docs/shots.md) plus its waveform."""
         sx, sy, sz = (float(v) for v in self.position)
         wave = self.waveform
@@ -125,11 +126,11 @@ class Scanner:
     def __repr__(self):
         return f"{type(self).__name__}({self.motion!r}, {self.sensor!r})"
 
-    def n_shots(self, plan):
+    def n_shots(self, plan) -> int:
         """Shots a plan takes."""
         return len(plan) * self.shots_per_point
 
-    def prepare(self, angle=0.0):
+    def prepare(self, angle=0.0) -> dict:
         """Connect, home, declare the table's ``angle`` (rad), configure the sensor.
 
         Returns
@@ -164,7 +165,7 @@ class Scanner:
         }
         return self.metadata
 
-    def scan(self, plan, start=0, angle=0.0, indices=None):
+    def scan(self, plan, start=0, angle=0.0, indices=None) -> Iterator[Shot]:
         """Run ``plan`` from shot ``start``; yield each :class:`Shot` as it comes.
 
         ``angle`` (rad) is where the table stands now (0 for a new scan).
@@ -205,7 +206,7 @@ class Scanner:
             time.sleep(self.settle)
         return np.array([pos.x, pos.y, pos.z]), angle
 
-    def acquire(self, plan, path, resume=False, progress=None, salvage=False):
+    def acquire(self, plan, path, resume=False, progress=None, salvage=False) -> Bunch:
         """Run ``plan``, appending every shot to the scan file ``path``.
 
         Each shot is written with its checksum and flushed as it arrives, so

@@ -127,7 +127,7 @@ class SensorLink(SerialClient):
         """Sequence numbers of frames lost on the link so far (latest 1024)."""
         return list(self._parser.missing)
 
-    def open(self):
+    def open(self) -> dict:
         """Open the port and identify the controller; returns :attr:`info`."""
         self.close()
         self._ser = open_port(self.port, self.baudrate)
@@ -138,7 +138,7 @@ class SensorLink(SerialClient):
 
     # -- commands ----------------------------------------------------------------
 
-    def identify(self):
+    def identify(self) -> dict:
         """``ID``: model, firmware, serial number, protocol, ``lsb`` (V per code).
 
         Returns
@@ -148,14 +148,14 @@ class SensorLink(SerialClient):
         self.info = _parse_fields(self.command("ID"))
         return self.info
 
-    def set_sample_rate(self, fs):
+    def set_sample_rate(self, fs) -> float:
         """``RATE``: request ``fs`` in Hz; returns the rate the controller chose."""
         if not fs > 0:
             raise ValueError(f"fs must be a positive sample rate in Hz, got {fs!r}.")
         reply = _parse_fields(self.command(f"RATE {round(fs)}"))
         return float(reply["rate"])
 
-    def set_record_length(self, n_samples):
+    def set_record_length(self, n_samples) -> int:
         """``LEN``: samples per waveform (1 to 65 536); returns the value set."""
         if int(n_samples) != n_samples or not 1 <= n_samples <= 65536:
             raise ValueError(
@@ -163,7 +163,7 @@ class SensorLink(SerialClient):
             )
         return int(_parse_fields(self.command(f"LEN {int(n_samples)}"))["len"])
 
-    def set_averaging(self, n_average):
+    def set_averaging(self, n_average) -> int:
         """``AVG``: shots averaged into each waveform (1 to 1024)."""
         if int(n_average) != n_average or not 1 <= n_average <= 1024:
             raise ValueError(
@@ -171,14 +171,14 @@ class SensorLink(SerialClient):
             )
         return int(_parse_fields(self.command(f"AVG {int(n_average)}"))["avg"])
 
-    def temperature(self):
+    def temperature(self) -> float | None:
         """``TEMP``: air temperature in °C, or ``None`` without a sensor."""
         try:
             return float(_parse_fields(self.command("TEMP"))["temp"])
         except SensorError:
             return None
 
-    def command(self, text, timeout=None):
+    def command(self, text, timeout=None) -> str:
         """Send one command; return the text of its ``ok`` reply.
 
         A lost reply is repeated up to ``retries`` times with a new tag.
@@ -198,7 +198,7 @@ class SensorLink(SerialClient):
             "docs/protocol.md."
         )
 
-    def acquire(self, software_trigger=True, timeout=None):
+    def acquire(self, software_trigger=True, timeout=None) -> Waveform:
         """Acquire one averaged waveform.
 
         Parameters

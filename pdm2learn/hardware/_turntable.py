@@ -2,6 +2,7 @@
 
 import math
 import time
+from typing import Self
 
 from pdm2learn.exceptions import TurntableError
 from pdm2learn.hardware._gcode import GcodeMotion, check_feedrate
@@ -56,7 +57,7 @@ class GcodeAxis:
         self.feedrate = feedrate
         self._units = 0.0
 
-    def setup(self, angle):
+    def setup(self, angle) -> None:
         """Declare the current angle in rad (after every connect or reset)."""
         if not self.motion.is_open:
             self.motion.connect()
@@ -66,7 +67,7 @@ class GcodeAxis:
         self._units = math.degrees(angle) / self.degrees_per_unit
         self.motion.send(f"G92 {self.axis}{self._units:.4f}")
 
-    def rotate_to(self, angle):
+    def rotate_to(self, angle) -> None:
         """Turn to ``angle`` rad; returns when the controller has queued it."""
         target = math.degrees(angle) / self.degrees_per_unit
         rate = abs(self.feedrate / self.degrees_per_unit) * 60
@@ -83,7 +84,7 @@ class GcodeAxis:
                 )
             self._units = units
 
-    def angle_from(self, position):
+    def angle_from(self, position) -> float | None:
         """Angle in rad from a :class:`Position` read back (E axis only)."""
         if self.axis != "E":
             return None
@@ -148,22 +149,22 @@ class SerialTurntable:
             f"{self.timeout:g} s ({what}); check its port and the move template."
         )
 
-    def setup(self, angle):
+    def setup(self, angle) -> None:
         """Declare the current angle in rad."""
         if self.zero is not None:
             self._command(self.zero, angle)
         self._angle = angle
 
-    def rotate_to(self, angle):
+    def rotate_to(self, angle) -> None:
         """Turn to ``angle`` rad and wait for the controller's ``ok``."""
         self._command(self.move, angle)
         self._angle = angle
 
-    def angle_from(self, position):
+    def angle_from(self, position) -> None:
         """No read-back: ``None`` (the commanded angle is recorded)."""
         return None
 
-    def close(self):
+    def close(self) -> None:
         """Close the port (idempotent)."""
         if self._ser is not None:
             self._ser.close()
@@ -192,7 +193,7 @@ class Turntable:
         return f"{type(self).__name__}({type(self.backend).__name__})"
 
     @classmethod
-    def from_config(cls, config, motion=None):
+    def from_config(cls, config, motion=None) -> Self:
         """Build from a mapping, e.g. ``{"wiring": "extruder", "degrees_per_unit": 1}``.
 
         ``wiring`` is ``"extruder"`` (printer E0; needs ``motion``), ``"axis"``
@@ -222,21 +223,21 @@ class Turntable:
             f"wiring must be 'extruder', 'axis' or 'serial', got {wiring!r}."
         )
 
-    def setup(self, angle=0.0):
+    def setup(self, angle=0.0) -> None:
         """Declare that the table stands at ``angle`` rad (no motion)."""
         self.backend.setup(angle)
         self.angle = angle
 
-    def rotate_to(self, angle):
+    def rotate_to(self, angle) -> None:
         """Turn to the absolute ``angle`` in rad."""
         self.backend.rotate_to(angle)
         self.angle = angle
 
-    def rotate(self, delta):
+    def rotate(self, delta) -> None:
         """Turn by ``delta`` rad."""
         self.rotate_to(self.angle + delta)
 
-    def angle_from(self, position):
+    def angle_from(self, position) -> float:
         """Angle in rad read back from the controller, or the commanded angle."""
         angle = self.backend.angle_from(position)
         return self.angle if angle is None else angle

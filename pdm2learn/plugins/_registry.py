@@ -88,7 +88,7 @@ def _discover(group):
     return found
 
 
-def refresh():
+def refresh() -> None:
     """Forget discovered plugins so the next call rescans installed packages.
 
     Call this after installing or removing a plugin package in a running
@@ -100,7 +100,7 @@ def refresh():
     importlib.invalidate_caches()
 
 
-def available(stage):
+def available(stage) -> list:
     """Names of the plugins registered for a pipeline stage.
 
     Only package metadata is read; no plugin module is imported.
@@ -124,7 +124,7 @@ def available(stage):
     return sorted(_discover(_group(stage)))
 
 
-def describe(stage):
+def describe(stage) -> list:
     """Name, target and providing distribution of every plugin of a stage.
 
     Like :func:`available`, this imports no plugin module.
@@ -150,7 +150,7 @@ def describe(stage):
     ]
 
 
-def load(stage, name):
+def load(stage, name) -> type:
     """Import one plugin and return its estimator class.
 
     Only the module of the requested plugin is imported.
@@ -215,7 +215,7 @@ def _base_class(group):
     return BaseEstimator, "sklearn.base.BaseEstimator"
 
 
-def load_all(stage):
+def load_all(stage) -> dict:
     """Import every plugin of a stage, skipping broken ones.
 
     Parameters

@@ -6,7 +6,7 @@ from sklearn.utils import check_array
 __all__ = ["average_shots"]
 
 
-def average_shots(waveforms, groups):
+def average_shots(waveforms, groups) -> tuple:
     """Average the waveforms that share a group label (e.g. a stage position).
 
     Averaging N shots of uncorrelated noise lowers its standard deviation by √N.

@@ -1,5 +1,7 @@
 """Zero-phase band-pass filtering of waveforms."""
 
+from typing import Self
+
 import numpy as np
 from scipy import signal
 from sklearn.base import BaseEstimator, OneToOneFeatureMixin, TransformerMixin
@@ -56,7 +58,7 @@ class BandPassFilter(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         self.high = high
         self.order = order
 
-    def fit(self, X, y=None):
+    def fit(self, X, y=None) -> Self:
         """Design the filter for the sample rate ``fs``.
 
         Parameters
@@ -90,7 +92,7 @@ class BandPassFilter(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         self.zi_ = signal.sosfilt_zi(self.sos_)
         return self
 
-    def transform(self, X):
+    def transform(self, X) -> np.ndarray:
         """Filter each waveform.
 
         Parameters

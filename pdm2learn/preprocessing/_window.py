@@ -1,5 +1,7 @@
 """Cutting each waveform to a time window (the segment a classifier reads)."""
 
+from typing import Self
+
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
@@ -43,7 +45,7 @@ class TimeWindow(TransformerMixin, BaseEstimator):
         self.start = start
         self.stop = stop
 
-    def fit(self, X, y=None):
+    def fit(self, X, y=None) -> Self:
         """Check the window against the waveforms' length.
 
         Parameters
@@ -70,7 +72,7 @@ class TimeWindow(TransformerMixin, BaseEstimator):
         self.slice_ = slice(start, stop)
         return self
 
-    def transform(self, X):
+    def transform(self, X) -> np.ndarray:
         """The samples of the window.
 
         Returns
@@ -81,7 +83,7 @@ class TimeWindow(TransformerMixin, BaseEstimator):
         X = validate_for_transform(self, squeeze_channel(X))
         return X[:, self.slice_]
 
-    def get_feature_names_out(self, input_features=None):
+    def get_feature_names_out(self, input_features=None) -> np.ndarray:
         """Output names: ``t<k>`` for the k-th sample of the window."""
         check_is_fitted(self, "slice_")
         n = self.slice_.stop - self.slice_.start

@@ -1,6 +1,8 @@
 """Calibrated points, contours and exports from ranged shots (paper §V-D/E)."""
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Self
 
 import numpy as np
 import pandas as pd
@@ -48,7 +50,7 @@ class Reconstructor(BaseEstimator):
         self.calibrator = calibrator
         self.modalities = modalities
 
-    def fit(self, X, y=None):
+    def fit(self, X, y=None) -> Self:
         """Check the calibrator and the shot table's columns.
 
         Parameters
@@ -86,7 +88,7 @@ class Reconstructor(BaseEstimator):
                 "theta (rad) and d_oa / d_us (mm)."
             )
 
-    def transform(self, X):
+    def transform(self, X) -> pd.DataFrame:
         """Object-frame points of every shot and responding modality.
 
         Returns
@@ -111,7 +113,7 @@ class Reconstructor(BaseEstimator):
             parts.append(part[["shot", "modality", "slice", "x", "y", "z"]])
         return pd.concat(parts, ignore_index=True)
 
-    def contours(self, points):
+    def contours(self, points) -> dict:
         """Points ordered into contours, one per modality and scan slice.
 
         Within a slice the points are ordered by their polar angle about the
@@ -129,7 +131,7 @@ class Reconstructor(BaseEstimator):
             out[key] = xyz[order]
         return out
 
-    def export(self, points, path):
+    def export(self, points, path) -> Path:
         """Write points to ``.ply`` (ASCII, with a modality property) or ``.csv``."""
         path = Path(path)
         if path.suffix.lower() == ".csv":
@@ -172,7 +174,7 @@ class Reconstructor(BaseEstimator):
             cloned.calibrator = self.calibrator
         return cloned
 
-    def set_params(self, **params):
+    def set_params(self, **params) -> Self:
         """Set the parameters; a calibrator's own are refused (see the class)."""
         nested = sorted(key for key in params if key.startswith("calibrator__"))
         if nested:
@@ -237,7 +239,7 @@ def _check_contour_input(points, contour):
     return points, contour
 
 
-def register_contour(points, contour):
+def register_contour(points, contour) -> np.ndarray:
     """Place a ground-truth contour (2-D rotation and translation) on the points.
 
     A caliper gives an object's cross-section shape, not where it stands on
@@ -299,7 +301,7 @@ def register_contour(points, contour):
     return contour @ rot + best.x[1:]
 
 
-def contour_error(points, contour, register=True):
+def contour_error(points, contour, register=True) -> np.ndarray:
     """Distance from each reconstructed point to its ground-truth contour line.
 
     The paper's metric ``e = d(X_ij, E_i)`` (§V-D). The ground truth is what a
@@ -328,7 +330,7 @@ def contour_error(points, contour, register=True):
     return _segment_distance(points, contour)
 
 
-def contour_scorer(contour):
+def contour_scorer(contour) -> Callable:
     """A scorer for model selection on reconstructions: minus the mean contour error.
 
     For ``cross_validate`` or ``GridSearchCV`` over a :class:`Reconstructor`

@@ -2,6 +2,7 @@
 
 import numbers
 import warnings
+from typing import Self
 
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
@@ -84,7 +85,7 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
         Input column names, when the input had them.
     """
 
-    def fit(self, X, y, sample_weight=None):
+    def fit(self, X, y, sample_weight=None) -> Self:
         """Fit one map per column of times of flight.
 
         Parameters
@@ -134,7 +135,7 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
             self.maps_.append(column_map)
         return self
 
-    def transform(self, X, temperature=None):
+    def transform(self, X, temperature=None) -> np.ndarray:
         """Distances from times of flight.
 
         Parameters
@@ -177,7 +178,7 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
                 out[finite, j] = column_map(t[finite])
         return out
 
-    def get_feature_names_out(self, input_features=None):
+    def get_feature_names_out(self, input_features=None) -> np.ndarray:
         """``d_oa``, ``d_us`` for ``tof_oa``, ``tof_us`` inputs; ``d_<name>`` else."""
         check_is_fitted(self)
         names = modality_feature_names_in(self, input_features, "tof")

@@ -15,7 +15,7 @@ _TRIPLE_POINT = 273.16  # K
 
 def air_absorption(
     frequency, temperature=20.0, humidity=50.0, pressure=_REFERENCE_PRESSURE_KPA
-):
+) -> np.ndarray:
     """Atmospheric absorption coefficient of sound.
 
     Parameters

@@ -112,7 +112,7 @@ class FocusedAperture:
     surface_step: float = 0.1
     path_step: float = 0.004
 
-    def check(self):
+    def check(self) -> None:
         """Raise ValueError unless the geometry is a valid focused aperture."""
         sizes = {
             "focal_length": self.focal_length,
@@ -147,12 +147,12 @@ class FocusedAperture:
         r = max(self.receive_outer_radius, self.transmit_outer_radius)
         return self.focal_length - np.sqrt(self.focal_length**2 - r**2)
 
-    def spot_radius(self, distance):
+    def spot_radius(self, distance) -> np.ndarray:
         """1/e² radius of the laser spot in mm at a distance in mm."""
         defocus = self.laser_beam_radius * (distance - self.focal_length)
         return np.hypot(self.laser_spot_radius, defocus / self.focal_length)
 
-    def receive_elements(self):
+    def receive_elements(self) -> tuple:
         """Receive patches: positions (n, 3) in mm and areas (n,) in mm²."""
         return _cap(
             self.focal_length,
@@ -161,7 +161,7 @@ class FocusedAperture:
             self.element_size,
         )
 
-    def transmit_elements(self):
+    def transmit_elements(self) -> tuple:
         """Transmit patches: positions (n, 3) in mm and areas (n,) in mm²."""
         return _cap(
             self.focal_length,
@@ -170,7 +170,7 @@ class FocusedAperture:
             self.element_size,
         )
 
-    def oa_paths(self, target):
+    def oa_paths(self, target) -> PathResponse:
         """Path histogram of the optoacoustic arrival from ``target`` to the ring.
 
         Weights are absorbed-energy fraction × receive area / path; the
@@ -178,11 +178,11 @@ class FocusedAperture:
         """
         return _oa_paths(self, Target(*target))
 
-    def us_paths(self, target):
+    def us_paths(self, target) -> PathResponse:
         """Path histogram of the pulse-echo from ``target`` (transmit → receive)."""
         return _us_paths(self, Target(*target))
 
-    def point_paths(self, point):
+    def point_paths(self, point) -> PathResponse:
         """Path histogram of a point source of unit strength at ``point`` (mm)."""
         x_r, w_r = self.receive_elements()
         r = np.linalg.norm(x_r - np.asarray(point, dtype=float), axis=1)

@@ -71,7 +71,7 @@ class WireScene(RigScene):
     def _radius(self):
         return _WIRES[self.wire][1] if self.radius is None else float(self.radius)
 
-    def geometry(self, stage, theta):
+    def geometry(self, stage, theta) -> tuple:
         """Near-surface distance (mm), lateral offset (mm) and tilt (rad).
 
         The wire's axis meets the sensor's ``y = 0`` plane at ``offset_x``
@@ -88,7 +88,7 @@ class WireScene(RigScene):
         a = p - p[1] / q[1] * q  # the axis point in the plane y = 0
         return a[2] - self._radius, a[0], float(np.arctan2(q[2], q[1]))
 
-    def render(self, stage, theta, sensor, random_state=None):
+    def render(self, stage, theta, sensor, random_state=None) -> np.ndarray:
         self._check_sensor(sensor)
         rng = check_random_state(random_state)
         distance, offset, tilt = self.geometry(stage, theta)
@@ -149,7 +149,7 @@ class AngledBlockScene(RigScene):
         m = np.array([0.0, -1.0, 0.0]) - n[1] * n  # −Y made square to the axis
         return m / np.linalg.norm(m)
 
-    def geometry(self, stage, theta):
+    def geometry(self, stage, theta) -> tuple:
         """Distance (mm) to the face along the beam, tilts (rad), and the hit.
 
         Returns ``(distance, tilt_x, tilt_y, lateral, height)``: ``lateral`` is
@@ -169,7 +169,7 @@ class AngledBlockScene(RigScene):
         tilt_x = float(np.arctan2(-away[1], away[2]))
         return distance, tilt_x, tilt_y, lateral, height
 
-    def render(self, stage, theta, sensor, random_state=None):
+    def render(self, stage, theta, sensor, random_state=None) -> np.ndarray:
         self._check_sensor(sensor)
         rng = check_random_state(random_state)
         distance, tilt_x, tilt_y, lateral, height = self.geometry(stage, theta)

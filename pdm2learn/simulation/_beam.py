@@ -50,7 +50,7 @@ class FocusedBeam:
     reference_frequency: float = 532e3
     reference_wavelength: float = 0.649
 
-    def amplitude(self, distance, frequency):
+    def amplitude(self, distance, frequency) -> np.ndarray:
         """Relative on-axis amplitude, shape ``(n_distances, n_frequencies)``.
 
         Parameters
@@ -64,7 +64,7 @@ class FocusedBeam:
         z_r = self.rayleigh_range * self.reference_frequency / np.asarray(frequency)
         return (1.0 + (dz / z_r) ** 2) ** (-0.5 * self.passes)
 
-    def delay_bias(self, distance):
+    def delay_bias(self, distance) -> np.ndarray:
         """Apparent minus true one-way distance in mm."""
         dz = np.asarray(distance, dtype=float) - self.focus
         gouy = (

@@ -68,7 +68,7 @@ class CalibrationScene(RigScene):
             spot_fwhm=self.spot_fwhm,
         )  # fmt: skip
 
-    def shot(self, stage, theta):
+    def shot(self, stage, theta) -> tuple:
         """True distance (mm) and OA spot share of the filament a shot renders."""
         rig = self._rig()
         stage = np.asarray(stage, dtype=float).reshape(1, 3)
@@ -86,7 +86,7 @@ class CalibrationScene(RigScene):
             self._cached = self.rig
         return self._cached
 
-    def render(self, stage, theta, sensor, random_state=None):
+    def render(self, stage, theta, sensor, random_state=None) -> np.ndarray:
         rng = check_random_state(random_state)
         distance, amplitude = self.shot(stage, theta)
         if amplitude < _VISIBLE or not 0.0 < distance <= MAX_RANGE:

@@ -122,7 +122,7 @@ class ObjectScene(_CastScene):
     def _shapes(self):
         return OBJECTS[self.object][0]
 
-    def contour(self, height):
+    def contour(self, height) -> np.ndarray:
         """True cross-section at ``height`` mm above the table (object frame, mm)."""
         return object_contour(self._shapes()[0], height)
 

@@ -84,7 +84,7 @@ class Material:
         """√(k ρ c_p) in W·s^½/(m²·K): how strongly the surface resists heating."""
         return np.sqrt(self.thermal_conductivity * self.density * self.heat_capacity)
 
-    def optoacoustic_strength(self, frequency=532e3):
+    def optoacoustic_strength(self, frequency=532e3) -> float:
         """Thermal-piston source strength of the surface, relative units.
 
         The laser pulse heats the layer within one thermal diffusion length
@@ -99,7 +99,7 @@ class Material:
         absorbed = np.abs(self._thermal_source(np.asarray(frequency, dtype=float)))
         return (1.0 - self.optical_reflectance) * absorbed / self.thermal_effusivity
 
-    def optoacoustic_shape(self, frequency):
+    def optoacoustic_shape(self, frequency) -> np.ndarray:
         """Spectral shape of the thermal-piston source, 1 at 532 kHz.
 
         Two frequency dependences of the composite-piston source
@@ -139,7 +139,7 @@ class Material:
         decay = np.exp(-2.0 * np.minimum(kh.real, 350.0)) * np.exp(-2j * kh.imag)
         return absorbed * (1 + decay) / (1 - decay)
 
-    def reflection_coefficient(self, frequency):
+    def reflection_coefficient(self, frequency) -> np.ndarray:
         """Pressure reflection coefficient at normal incidence from air.
 
         Solids use the transmission-line (layer) model: a plate of the given
@@ -309,7 +309,7 @@ def _classification_targets():
 MATERIALS = _catalogue()
 
 
-def get_material(material):
+def get_material(material) -> Material:
     """Return a :class:`Material` given one or its catalogue name."""
     if isinstance(material, Material):
         return material

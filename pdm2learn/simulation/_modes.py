@@ -54,7 +54,7 @@ class TransducerModes:
     us_amplitudes: tuple = (0.6, 1.0, 0.7)
     sections: int = 2
 
-    def check(self):
+    def check(self) -> None:
         """Raise ValueError unless the modes are well defined."""
         n = len(self.frequencies)
         lengths = {len(self.quality_factors), len(self.oa_amplitudes),
@@ -85,14 +85,14 @@ class TransducerModes:
             for fm, q in zip(self.frequencies, self.quality_factors, strict=True)
         )
 
-    def tail(self):
+    def tail(self) -> float:
         """Time in s after which every mode's envelope is below e^-30 of its peak."""
         return max(
             (30.0 + 5.0 * (self.sections - 1)) * q / (np.pi * fm)
             for fm, q in zip(self.frequencies, self.quality_factors, strict=True)
         )
 
-    def response(self, frequency, modality):
+    def response(self, frequency, modality) -> np.ndarray:
         """Complex response at ``frequency`` (Hz) for ``"oa"`` or ``"us"``."""
         if modality not in ("oa", "us"):
             raise ValueError(f"modality must be 'oa' or 'us', got {modality!r}.")

@@ -21,7 +21,7 @@ OBJECTS = {
 }  # fmt: skip
 
 
-def object_contour(shape, height):
+def object_contour(shape, height) -> np.ndarray:
     """Ground-truth cross-section of a shape at ``height`` as a closed polygon.
 
     Parameters

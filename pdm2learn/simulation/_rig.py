@@ -121,7 +121,7 @@ class CalibrationRig:
         rot = _rotation(self.n, theta)
         return self.center + rot @ (base - self.center), rot @ direction
 
-    def tip_shot(self, stage, theta=0.0):
+    def tip_shot(self, stage, theta=0.0) -> tuple:
         """True distance (mm) and relative OA amplitude of tip shots.
 
         The horizontal filament stands on the turntable: at true angle
@@ -144,7 +144,7 @@ class CalibrationRig:
         inside = np.hypot(rho[:, None] + gx.ravel(), gy.ravel()) <= self.filament_radius
         return t, inside.astype(float) @ weight
 
-    def edge_shot(self, stage, theta):
+    def edge_shot(self, stage, theta) -> tuple:
         """True distance (mm) and relative OA amplitude of edge shots at angle θ."""
         stage = np.atleast_2d(stage)
         point, q = self._edge_line(theta)
@@ -173,7 +173,7 @@ class CalibrationRig:
         row_step=0.1,
         edge_depth=10.0,
         edge_height=5.0,
-    ):
+    ) -> pd.DataFrame:
         """Commanded stage positions of a calibration run.
 
         Tip frames: a ``tip_grid`` X–Z raster of ``tip_step`` spacing around
@@ -223,7 +223,7 @@ class CalibrationRig:
 
     def shoot(
         self, plan, stage_std=0.02, theta_std=THETA_STD, random_state=None
-    ):
+    ) -> np.ndarray:
         """True distances and OA amplitudes of a plan's shots, with motion noise.
 
         The stage reaches its commanded position with error ``stage_std`` (mm,
@@ -259,7 +259,7 @@ class CalibrationRig:
         depth_std=0.015,
         theta_std=THETA_STD,
         random_state=None,
-    ):
+    ) -> pd.DataFrame:
         """Centre points drawn directly with per-centre-point noise (fast mode).
 
         Each centre point is where the beam meets the tip, or an edge row's

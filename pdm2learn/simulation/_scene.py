@@ -43,7 +43,7 @@ class Box:
     material: str
     yaw: float = 0.0
 
-    def intersect(self, origin, direction):
+    def intersect(self, origin, direction) -> tuple:
         c, s = np.cos(self.yaw), np.sin(self.yaw)
         rot = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1.0]])  # object → box
         o = (origin - np.asarray(self.center)) @ rot.T
@@ -71,7 +71,7 @@ class Cylinder:
     height: float
     material: str
 
-    def intersect(self, origin, direction):
+    def intersect(self, origin, direction) -> tuple:
         o = origin - np.asarray(self.center)
         a = direction[:, 0] ** 2 + direction[:, 1] ** 2
         b = 2 * (o[:, 0] * direction[:, 0] + o[:, 1] * direction[:, 1])
@@ -94,7 +94,7 @@ class Sphere:
     radius: float
     material: str
 
-    def intersect(self, origin, direction):
+    def intersect(self, origin, direction) -> tuple:
         o = origin - np.asarray(self.center)
         b = np.einsum("ij,ij->i", o, direction)
         c = np.einsum("ij,ij->i", o, o) - self.radius**2
@@ -146,7 +146,7 @@ class VirtualScanner:
         x = _unit(np.array([1.0, 0.0, 0.0]) - z[0] * z)
         self._basis = np.column_stack([x, np.cross(z, x), z])
 
-    def cast(self, stage, theta):
+    def cast(self, stage, theta) -> tuple:
         """Ray-cast shots: distance (mm, inf on a miss), incidence (rad), object.
 
         Parameters
@@ -171,7 +171,9 @@ class VirtualScanner:
             which[closer] = k
         return best, incidence, which
 
-    def follow(self, angles, height, standoff=10.0, lateral=0.0, start=None):
+    def follow(
+        self, angles, height, standoff=10.0, lateral=0.0, start=None
+    ) -> pd.DataFrame:
         """Commanded stage path of a contour scan that tracks the surface.
 
         At each turntable angle the stage Y is moved by the previous shot's
@@ -206,7 +208,7 @@ class VirtualScanner:
                 y += t[0] - standoff
         return pd.DataFrame(rows, columns=["theta", "sx", "sy", "sz"])
 
-    def scan(self, plan, random_state=None):
+    def scan(self, plan, random_state=None) -> tuple:
         """Waveforms of a plan's shots, with stage and turntable noise.
 
         Returns

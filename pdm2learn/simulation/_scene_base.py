@@ -93,12 +93,12 @@ class RigScene(abc.ABC):
     def _truth(self):
         return {}
 
-    def get_params(self):
+    def get_params(self) -> dict:
         """Constructor parameters, as given."""
         names = inspect.signature(type(self).__init__).parameters
         return {k: getattr(self, k) for k in names if k != "self"}
 
-    def to_dict(self):
+    def to_dict(self) -> dict:
         """JSON-able description: ``name``, ``params`` and ``truth``.
 
         :func:`scene_from_dict` rebuilds the scene from it.
@@ -122,7 +122,7 @@ class RigScene(abc.ABC):
         return _rotation(self.pose[1], float(theta))
 
     @abc.abstractmethod
-    def render(self, stage, theta, sensor, random_state=None):
+    def render(self, stage, theta, sensor, random_state=None) -> np.ndarray:
         """The waveform ``sensor`` records with the head truly at ``stage``.
 
         Parameters

@@ -9,6 +9,7 @@ from pdm2learn.simulation._cast_scenes import (
     ObjectScene,
 )
 from pdm2learn.simulation._objects import OBJECTS
+from pdm2learn.simulation._scene_base import RigScene
 
 __all__ = ["SCENES", "make_scene", "scene_from_dict"]
 
@@ -24,7 +25,7 @@ _REGISTRY = {
 SCENES = tuple(_REGISTRY)
 
 
-def make_scene(name, **params):
+def make_scene(name, **params) -> RigScene:
     """A rig scene by name.
 
     Parameters
@@ -59,7 +60,7 @@ def make_scene(name, **params):
     return cls(**fixed, **params)
 
 
-def scene_from_dict(description):
+def scene_from_dict(description) -> RigScene:
     """Inverse of :meth:`RigScene.to_dict` (e.g. a scan file's ``scene``).
 
     Parameters

@@ -310,7 +310,7 @@ class VirtualSensor:
         offset_y=0.0,
         wire_radius=None,
         wire_angle=0.0,
-    ):
+    ) -> np.ndarray:
         """One-way arrival times of the OA and US pulses, as a lab would label them.
 
         These are the times at which the pulses are present in the waveform,
@@ -380,7 +380,7 @@ class VirtualSensor:
         offset_y=0.0,
         wire_radius=None,
         wire_angle=0.0,
-    ):
+    ) -> np.ndarray:
         """Simulate one averaged waveform per target distance.
 
         The target geometry arguments need ``aperture`` (a

@@ -1,6 +1,14 @@
 """The contract of a source: something that runs scan plans into scan files."""
 
 import abc
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from collections.abc import Iterator
+
+    from sklearn.utils import Bunch
+
+    from pdm2learn.hardware import Scanner, Shot
 
 __all__ = ["Source"]
 
@@ -39,24 +47,26 @@ class Source(abc.ABC):
     capabilities = frozenset()
 
     @abc.abstractmethod
-    def scanner(self):
+    def scanner(self) -> "Scanner":
         """The :class:`~pdm2learn.hardware.Scanner` that runs plans on this source."""
 
-    def metadata(self):
+    def metadata(self) -> dict:
         """What the scan files of this source record about it (JSON-able)."""
         return {"source": type(self).__name__}
 
-    def scan(self, plan, start=0):
+    def scan(self, plan, start=0) -> "Iterator[Shot]":
         """Yield the shots of ``plan`` from shot ``start``."""
         yield from self.scanner().scan(plan, start)
 
-    def acquire(self, plan, path, resume=False, progress=None, salvage=False):
+    def acquire(
+        self, plan, path, resume=False, progress=None, salvage=False
+    ) -> "Bunch":
         """Run ``plan`` into the scan file ``path``; see ``Scanner.acquire``."""
         return self.scanner().acquire(plan, path, resume=resume, progress=progress,
                                       salvage=salvage)  # fmt: skip
 
     @abc.abstractmethod
-    def close(self):
+    def close(self) -> None:
         """Release the devices (idempotent)."""
 
     def __enter__(self):

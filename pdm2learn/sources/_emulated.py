@@ -1,6 +1,11 @@
 """The rig's emulator on pseudo-terminals, driven through the real serial code."""
 
+from typing import TYPE_CHECKING
+
 from pdm2learn.sources._serial import SerialRig
+
+if TYPE_CHECKING:
+    from pdm2learn.hardware import Scanner
 
 __all__ = ["EmulatedRig"]
 
@@ -51,7 +56,7 @@ class EmulatedRig(SerialRig):
         name = self.scene if isinstance(self.scene, str) else self.scene.name
         return f"{type(self).__name__}({name!r})"
 
-    def scanner(self):
+    def scanner(self) -> "Scanner":
         if self.rig is None:
             from pdm2learn.hardware import RigEmulator
 
@@ -63,14 +68,14 @@ class EmulatedRig(SerialRig):
             self.sensor_port = self.rig.sensor_port
         return super().scanner()
 
-    def metadata(self):
+    def metadata(self) -> dict:
         from pdm2learn.simulation import make_scene
 
         scene = make_scene(self.scene) if isinstance(self.scene, str) else self.scene
         return {"source": "emulated", "scene": scene.to_dict(),
                 "emulator": {"flavour": self.flavour, "seed": self.seed}}  # fmt: skip
 
-    def close(self):
+    def close(self) -> None:
         super().close()
         if self.rig is not None:
             self.rig.stop()

@@ -1,8 +1,13 @@
 """Playing a recorded scan file back through the scanner, as if it were the rig."""
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from pdm2learn.sources._base import Source
+
+if TYPE_CHECKING:
+    from pdm2learn.hardware import Scanner
 
 __all__ = ["ReplayRig"]
 
@@ -171,7 +176,7 @@ class ReplayRig(Source):
             raise ValueError(f"{self.path} records no plan: it cannot be replayed.")
         return ScanPlan.from_json(self.data.attrs["plan"])
 
-    def scanner(self):
+    def scanner(self) -> "Scanner":
         if self._scanner is None:
             from pdm2learn.hardware import Scanner, Turntable
 
@@ -197,11 +202,11 @@ class ReplayRig(Source):
             )  # fmt: skip
         return self._scanner
 
-    def metadata(self):
+    def metadata(self) -> dict:
         recorded = {k: self.data.attrs[k] for k in ("scene",) if k in self.data.attrs}
         return {"source": "replay", "replayed": str(self.path), **recorded}
 
-    def close(self):
+    def close(self) -> None:
         if self._data is not None:
             self._data.file.close()
             self._data = None

@@ -1,6 +1,11 @@
 """The real rig: the Marlin motion board and the sensor controller over serial."""
 
+from typing import TYPE_CHECKING
+
 from pdm2learn.sources._base import Source
+
+if TYPE_CHECKING:
+    from pdm2learn.hardware import Scanner
 
 __all__ = ["SerialRig"]
 
@@ -43,7 +48,7 @@ class SerialRig(Source):
     def __repr__(self):
         return f"{type(self).__name__}({self.motion_port!r}, {self.sensor_port!r})"
 
-    def scanner(self):
+    def scanner(self) -> "Scanner":
         if self._scanner is None:
             from pdm2learn.hardware import GcodeMotion, Scanner, SensorLink, Turntable
 
@@ -57,10 +62,10 @@ class SerialRig(Source):
                                     **self.settings)  # fmt: skip
         return self._scanner
 
-    def metadata(self):
+    def metadata(self) -> dict:
         return {"source": "serial"}
 
-    def close(self):
+    def close(self) -> None:
         if self._scanner is not None:
             self._scanner.motion.close()
             self._scanner.sensor.close()

@@ -2,11 +2,15 @@
 
 import math
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pdm2learn._layout import THETA_STD
 from pdm2learn.sources._base import Source
+
+if TYPE_CHECKING:
+    from pdm2learn.hardware import Scanner
 
 __all__ = ["VirtualRig"]
 
@@ -244,7 +248,7 @@ class VirtualRig(Source):
                 )
         return self._built_scene
 
-    def scanner(self):
+    def scanner(self) -> "Scanner":
         if self._scanner is None:
             from pdm2learn.hardware import Scanner, Turntable
 
@@ -256,10 +260,10 @@ class VirtualRig(Source):
             )  # fmt: skip
         return self._scanner
 
-    def metadata(self):
+    def metadata(self) -> dict:
         return {"source": "virtual", "scene": self._scene().to_dict()}
 
-    def close(self):
+    def close(self) -> None:
         if self._scanner is not None:
             self._scanner.motion.close()
             self._scanner.sensor.close()

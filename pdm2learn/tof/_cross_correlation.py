@@ -2,6 +2,7 @@
 
 import numbers
 import warnings
+from typing import Self
 
 import numpy as np
 import pandas as pd
@@ -201,7 +202,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
         self.n_references = n_references
         self.n_jobs = n_jobs
 
-    def fit(self, X, y=None):
+    def fit(self, X, y=None) -> Self:
         """Find the search windows, reference pulses and carrier offsets.
 
         Parameters
@@ -284,7 +285,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
                 self._learn_references(waveforms, distance, tof, length, fs)
         return self
 
-    def fit_transform(self, X, y=None):
+    def fit_transform(self, X, y=None) -> np.ndarray:
         """Fit, then the training shots' times of flight, slipped ones as ``NaN``.
 
         A training shot whose reading lies about a carrier cycle away from a
@@ -532,7 +533,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
             raise ValueError(f"{modality}_template is all zeros.")
         return template / norm
 
-    def estimate(self, X):
+    def estimate(self, X) -> pd.DataFrame:
         """Times of flight with their quality and signal-to-noise ratio.
 
         Parameters
@@ -580,7 +581,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
             self._warn_outside(int(outside.sum()))
         return result
 
-    def transform(self, X):
+    def transform(self, X) -> np.ndarray:
         """One-way times of flight.
 
         Parameters
@@ -597,7 +598,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
         result = self._estimate(X)
         return np.column_stack([result["tof_oa"], result["tof_us"]])
 
-    def get_feature_names_out(self, input_features=None):
+    def get_feature_names_out(self, input_features=None) -> np.ndarray:
         """Output column names: ``tof_oa``, ``tof_us``."""
         check_is_fitted(self)
         return np.asarray(["tof_oa", "tof_us"], dtype=object)
