@@ -118,6 +118,16 @@ def write_api_pages(app, config):
             page.write_text(text, encoding="utf-8")
 
 
+def skip_foreign_member(app, what, name, obj, skip, options):
+    """Document a class's methods from pdm2learn, not those of its base classes
+    from scikit-learn or sktime (documented there, in their own conventions)."""
+    module = getattr(inspect.unwrap(obj), "__module__", None) or ""
+    if what == "class" and not module.startswith("pdm2learn"):
+        return True
+    return None
+
+
 def setup(app):
+    app.connect("autodoc-skip-member", skip_foreign_member)
     # Before Sphinx lists the sources, so that autosummary sees the pages.
     app.connect("config-inited", write_api_pages)

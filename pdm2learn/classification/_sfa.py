@@ -404,7 +404,7 @@ class SFA(TransformerMixin, BaseEstimator):
 
         Returns
         -------
-        words : ndarray of shape (n_series, n_timepoints - window_size_ + 1)
+        words : ndarray of shape ``(n_series, n_timepoints - window_size_ + 1)``
             int64 codes: the symbols read as a base-``alphabet_size`` number, first
             symbol most significant (e.g. with 4 letters "bad" = 1·16 + 0·4 + 3).
             :func:`word_strings` turns them into letters.
