@@ -33,9 +33,9 @@ class Source(abc.ABC):
 
     A source is a context manager: :meth:`close` releases its devices.
 
-    Writing a source
-    ----------------
-    Subclass it, implement :meth:`scanner` (return a
+    Notes
+    -----
+    To write a source, subclass it, implement :meth:`scanner` (return a
     :class:`~pdm2learn.hardware.Scanner` over your devices — anything with the
     methods the scanner calls on its motion, sensor and turntable — built with
     ``provenance=self.metadata()``) and set ``capabilities``; register the class under
