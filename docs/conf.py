@@ -23,25 +23,18 @@ extensions = [
     "numpydoc",
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
-    "sphinx.ext.intersphinx",
 ]
 
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 exclude_patterns = ["_build"]
 templates_path = ["_templates"]
 
-myst_enable_extensions = ["dollarmath"]
 myst_heading_anchors = 3
 
 autosummary_generate = True
-autosummary_ignore_module_all = False
-autodoc_default_options = {"members": False}
+# The class template lists the methods (autodoc); numpydoc's own table of
+# members would list them twice.
 numpydoc_show_class_members = False
-numpydoc_class_members_toctree = False
-numpydoc_xref_param_type = False
-
-# No network while building: intersphinx inventories are not fetched.
-intersphinx_mapping = {}
 
 html_theme = "pydata_sphinx_theme"
 html_title = f"pdm2learn {release}"
