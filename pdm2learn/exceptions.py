@@ -7,8 +7,9 @@ Filter a warning by its class rather than by its text::
 
     warnings.filterwarnings("ignore", category=MissingModalityWarning)
 
-Each class is also importable from the subpackage that raises it (for example
-``pdm2learn.hardware.RigError``); both names are the same class.
+The rig, scan-file, plugin and calibration classes are also exported by the
+subpackage that raises them (for example ``pdm2learn.hardware.RigError``); both
+names are the same class.
 """
 
 __all__ = [
@@ -18,13 +19,16 @@ __all__ = [
     "MissingModalityWarning",
     "MotionError",
     "MotionTimeout",
+    "OutOfRangeWarning",
     "PluginLoadError",
     "RigDisconnected",
     "RigError",
+    "SalvageWarning",
     "ScanFileDamaged",
     "ScanFileInUse",
     "SensorError",
     "SensorTimeout",
+    "TrainingSlipWarning",
     "TurntableError",
 ]
 
@@ -37,6 +41,32 @@ class MissingModalityWarning(UserWarning):
     that returns no echo): that modality is reported as ``NaN`` afterwards. A
     subclass of :class:`UserWarning`, so filters on ``UserWarning`` still
     catch it.
+    """
+
+
+class OutOfRangeWarning(UserWarning):
+    """Pulses lie at the edge of the time-of-flight stage's search windows.
+
+    Raised by :class:`~pdm2learn.tof.CrossCorrelationToF` when a target is
+    outside the working range: those readings are reported as ``NaN``. Fit
+    with a ``working_range`` that covers the distances you need.
+    """
+
+
+class TrainingSlipWarning(UserWarning):
+    """Training readings lie about a carrier cycle off their neighbours'.
+
+    Raised by :meth:`~pdm2learn.tof.CrossCorrelationToF.fit_transform`: the
+    readings are left out (``NaN``) and listed in ``training_slips_``; the
+    message names the distances. Record more shots there if many slip.
+    """
+
+
+class SalvageWarning(UserWarning):
+    """A damaged scan file was read, or rewritten, with its intact shots only.
+
+    Raised by :func:`~pdm2learn.datasets.load_scan` and by a salvaging resume;
+    the message says what was damaged and how many shots were dropped.
     """
 
 

@@ -16,6 +16,7 @@ import pytest
 from pdm2learn.datasets import ScanFileDamaged, load_scan
 from pdm2learn.datasets import _scan as scan_module
 from pdm2learn.datasets._scan import ScanWriter
+from pdm2learn.exceptions import SalvageWarning
 
 N_SHOTS, N_SAMPLES = 300, 1000
 
@@ -148,7 +149,7 @@ def test_a_torn_shot_is_named_and_salvage_skips_it(tmp_path):
                        r"\(rows 2, 4\)\); 4 shot\(s\) are intact; load_scan\(path, "
                        r"salvage=True\) returns them"):  # fmt: skip
         load_scan(path)
-    with pytest.warns(UserWarning, match=r"its 4 intact shot\(s\), 2 dropped"):
+    with pytest.warns(SalvageWarning, match=r"its 4 intact shot\(s\), 2 dropped"):
         data = load_scan(path, salvage=True)
     np.testing.assert_array_equal(data.shot, [0, 1, 3, 5])
     np.testing.assert_array_equal(data.integrity.damaged, [2, 4])

@@ -18,6 +18,7 @@ import pytest
 
 from pdm2learn.datasets import ScanFileDamaged, load_scan
 from pdm2learn.datasets._scan import ScanWriter
+from pdm2learn.exceptions import SalvageWarning
 from pdm2learn.hardware import (
     GcodeMotion,
     RigEmulator,
@@ -105,7 +106,7 @@ def test_torn_shots_in_the_middle_are_dropped_and_recorded_again(copy, clean):
             r"\(pdm2 scan --resume --salvage\)")):  # fmt: skip
         _acquire(copy, resume=True)
     assert copy.read_bytes() == before  # refused: nothing changed
-    with pytest.warns(UserWarning, match=r"rewritten with its 22 intact shot\(s\), "
+    with pytest.warns(SalvageWarning, match=r"rewritten with its 22 intact shot\(s\), "
                       r"2 dropped"):  # fmt: skip
         summary = _acquire(copy, resume=True, salvage=True)
     assert summary.complete and summary.n_recorded == 24

@@ -15,6 +15,7 @@ import pytest
 from scipy import signal
 
 from pdm2learn.datasets import make_ranging
+from pdm2learn.exceptions import OutOfRangeWarning
 from pdm2learn.preprocessing import BandPassFilter
 from pdm2learn.tof import CrossCorrelationToF, _cross_correlation
 
@@ -157,7 +158,7 @@ def _pulse_tof(fs, subsample, noise=1.0, n_trials=1000):
         false_alarm=1.0,  # report every trial
     )
     with warnings.catch_warnings():  # the noise-only US window warns at its edge
-        warnings.filterwarnings("ignore", ".*lie at the edge", UserWarning)
+        warnings.simplefilter("ignore", OutOfRangeWarning)
         tof = estimator.fit(waveforms).transform(waveforms)[:, 0]
     assert np.all(np.isfinite(tof))
     return tof - delay, crlb
@@ -217,7 +218,7 @@ def _detection(window, false_alarm=1e-4, n_trials=300):
         false_alarm=false_alarm,
     ).fit(waveforms)
     with warnings.catch_warnings():  # noise peaking at an edge is out of range
-        warnings.filterwarnings("ignore", ".*lie at the edge", UserWarning)
+        warnings.simplefilter("ignore", OutOfRangeWarning)
         return estimator, estimator.estimate(waveforms), estimator.estimate(noise_only)
 
 

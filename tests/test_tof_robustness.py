@@ -15,6 +15,7 @@ from scipy import fft, signal
 from sklearn.model_selection import cross_val_score
 
 from pdm2learn.datasets import make_ranging
+from pdm2learn.exceptions import OutOfRangeWarning, TrainingSlipWarning
 from pdm2learn.pipeline import make_ranging_pipeline
 from pdm2learn.preprocessing import BandPassFilter
 from pdm2learn.tof import CrossCorrelationToF, _tracking
@@ -93,7 +94,8 @@ def test_training_shots_a_cycle_off_are_reported_and_left_out():
     wrong = np.array([0, 1, np.flatnonzero(train.distance == 12.0)[0]])
     X[wrong] = _delay(X[wrong], period, train.fs)
     tof = CrossCorrelationToF(fs=train.fs)
-    with pytest.warns(UserWarning, match="6 training reading.*carrier cycle") as w:
+    slip = "6 training reading.*carrier cycle"
+    with pytest.warns(TrainingSlipWarning, match=slip) as w:
         T = tof.fit_transform(X, train.distance)
     assert len(w) == 1
     for modality in ("oa", "us"):
@@ -112,7 +114,7 @@ def test_ranging_pipeline_is_not_fitted_on_slipped_shots():
     waveforms = train.waveforms.copy()
     waveforms[:2] = _delay(waveforms[:2], period, train.fs)
     ranging = make_ranging_pipeline(train.fs)
-    with pytest.warns(UserWarning, match="carrier cycle"):
+    with pytest.warns(TrainingSlipWarning, match="carrier cycle"):
         ranging.fit(waveforms, train.distance)
     d = ranging.transform(test.waveforms)[:, :2]
     deviation = np.abs(d - test.distance[:, None])
@@ -164,7 +166,7 @@ def test_targets_beyond_the_working_range_warn_and_are_nan():
     test = make_ranging(distances=[15.0, 16.0], random_state=1)
     ranging = make_ranging_pipeline(train.fs, tof__working_range=(7.0, 13.0))
     ranging.fit(train.waveforms, train.distance)
-    with pytest.warns(UserWarning, match="edge of the working range 7–13 mm"):
+    with pytest.warns(OutOfRangeWarning, match="edge of the working range 7–13 mm"):
         d = ranging.transform(test.waveforms)
     assert np.all(np.isnan(d))
 
@@ -302,7 +304,7 @@ def test_false_alarm_rate_of_a_fitted_stage_on_noise(false_alarm):
     shape = (3000, train.waveforms.shape[1])
     noise = bandpass.transform(0.05 * rng.standard_normal(shape))
     with warnings.catch_warnings():  # noise peaking at an edge is out of range
-        warnings.filterwarnings("ignore", ".*lie at the edge", UserWarning)
+        warnings.simplefilter("ignore", OutOfRangeWarning)
         result = tof.estimate(noise)
     for m in ("oa", "us"):
         rate = np.isfinite(result[f"tof_{m}"]).mean()

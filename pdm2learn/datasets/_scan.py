@@ -39,7 +39,7 @@ from sklearn.utils import Bunch
 
 from pdm2learn.datasets import _scan_check
 from pdm2learn.datasets._scan_check import CHECKSUM, LOST_FRAMES, row_checksums
-from pdm2learn.exceptions import ScanFileDamaged, ScanFileInUse
+from pdm2learn.exceptions import SalvageWarning, ScanFileDamaged, ScanFileInUse
 
 __all__ = [
     "ScanLock",
@@ -383,6 +383,7 @@ def _open_for_append(path, salvage=False):
         warnings.warn(
             f"{path} was damaged ({problem}): rewritten with its {len(rows)} "
             f"intact shot(s), {report.n_rows - len(rows)} dropped.",
+            SalvageWarning,
             stacklevel=3,
         )
     try:
@@ -643,6 +644,7 @@ def load_scan(path, salvage=False) -> Bunch:
         warnings.warn(
             f"{path} is damaged ({problem}): returning its {len(rows)} intact "
             f"shot(s), {len(report.damaged)} dropped.",
+            SalvageWarning,
             stacklevel=2,
         )
     attrs = {k: _read_attr(v) for k, v in f.attrs.items()}

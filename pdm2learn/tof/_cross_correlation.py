@@ -17,6 +17,7 @@ from pdm2learn._validation import (
     squeeze_channel,
     validate_for_transform,
 )
+from pdm2learn.exceptions import OutOfRangeWarning, TrainingSlipWarning
 from pdm2learn.tof._detection import detection_threshold
 from pdm2learn.tof._discovery import ROUND_TRIPS, find_arrival_line, learn_template
 from pdm2learn.tof._kernel import Kernel, reference_point
@@ -329,7 +330,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
                 f"{total} training reading(s) lie about a carrier cycle off their "
                 f"neighbours' ({found}) and are left out (NaN); they are listed in "
                 "training_slips_. Record more shots at those distances if many slip.",
-                UserWarning,
+                TrainingSlipWarning,
                 stacklevel=2,
             )
         return tof
@@ -691,7 +692,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
             f"{outside} pulse(s) lie at the edge of {where} and are reported as "
             "NaN: the target is out of range. Fit with working_range (or windows) "
             "covering the distances you need.",
-            UserWarning,
+            OutOfRangeWarning,
             stacklevel=4,
         )
 
