@@ -1,6 +1,7 @@
 """The BOSS ensemble (Schäfer 2015): many BOSS 1-NN members, majority vote."""
 
 import numbers
+from typing import Self
 
 import numpy as np
 from joblib import effective_n_jobs
@@ -24,6 +25,7 @@ from pdm2learn.classification._sfa import (
     select_values,
     value_codes,
     window_coefficients,
+    window_samples,
 )
 
 __all__ = ["BOSSEnsemble"]
@@ -217,7 +219,7 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         Class labels.
     estimators_ : list of BOSSClassifier
         The fitted members.
-    member_accuracies_ : ndarray of shape (n_estimators_,)
+    member_accuracies_ : ndarray of shape ``(n_estimators_,)``
         Leave-one-out training accuracy of each member.
     train_accuracy_ : float
         Accuracy of the members' majority vote of their leave-one-out
@@ -274,15 +276,7 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         self.n_jobs = n_jobs
 
     def _window_grid(self, n_timepoints):
-        if isinstance(self.max_window, numbers.Integral):
-            longest = int(self.max_window)
-        elif isinstance(self.max_window, numbers.Real) and 0 < self.max_window <= 1:
-            longest = int(self.max_window * n_timepoints)
-        else:
-            raise ValueError(
-                "max_window must be an int (samples) or a float in (0, 1] "
-                f"(fraction of the series length), got {self.max_window!r}."
-            )
+        longest = window_samples(self.max_window, n_timepoints, "max_window")
         longest = min(longest, n_timepoints)
         if not 2 <= self.min_window <= longest:
             raise ValueError(
@@ -321,7 +315,7 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
             for length in self.word_lengths:
                 check_word(min(length, available), self.alphabet_size, shortest, norm)
 
-    def fit(self, X, y):
+    def fit(self, X, y) -> Self:
         """Search the parameter space and keep the accurate members.
 
         Parameters
@@ -401,7 +395,7 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
             estimator.n_features_in_ = n_timepoints
         return member
 
-    def predict_proba(self, X):
+    def predict_proba(self, X) -> np.ndarray:
         """Fraction of the members voting for each class.
 
         Parameters
@@ -428,7 +422,7 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
             proba[np.arange(X.shape[0]), member_votes] += 1.0
         return proba / votes.shape[0]
 
-    def predict(self, X):
+    def predict(self, X) -> np.ndarray:
         """Majority vote of the members (the lowest class label on a tie).
 
         Parameters

@@ -1,6 +1,7 @@
 """Symbolic Fourier Approximation (SFA) of sliding windows (Schäfer 2015)."""
 
 import numbers
+from typing import Self
 
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
@@ -29,17 +30,27 @@ def check_series(estimator, X, reset):
     return X
 
 
+def window_samples(value, n_timepoints, name):
+    """Samples from an int (samples) or a float in (0, 1] (fraction of the series).
+
+    A fraction is rounded to whole samples, and to at least 2: the shortest
+    window that has a Fourier coefficient beyond the mean.
+    """
+    if isinstance(value, bool):
+        pass  # a bool is an Integral, but no window length
+    elif isinstance(value, numbers.Integral):
+        return int(value)
+    elif isinstance(value, numbers.Real) and 0 < value <= 1:
+        return max(2, round(value * n_timepoints))
+    raise ValueError(
+        f"{name} must be an int (samples) or a float in (0, 1] (fraction of the "
+        f"series length), got {value!r}."
+    )
+
+
 def resolve_window(window_size, n_timepoints):
-    """Window length in samples from an int (samples) or a float (fraction)."""
-    if isinstance(window_size, numbers.Integral) and not isinstance(window_size, bool):
-        window = int(window_size)
-    elif isinstance(window_size, numbers.Real) and 0 < window_size <= 1:
-        window = max(2, round(window_size * n_timepoints))
-    else:
-        raise ValueError(
-            "window_size must be an int (samples) or a float in (0, 1] (fraction "
-            f"of the series length), got {window_size!r}."
-        )
+    """Window length in samples of a ``window_size`` parameter, checked."""
+    window = window_samples(window_size, n_timepoints, "window_size")
     if window < 2:
         raise ValueError(f"window_size must be at least 2 samples, got {window}.")
     if window > n_timepoints:
@@ -342,7 +353,7 @@ class SFA(TransformerMixin, BaseEstimator):
         self.alphabet_size = alphabet_size
         self.norm_mean = norm_mean
 
-    def fit(self, X, y=None):
+    def fit(self, X, y=None) -> Self:
         """Learn the MCB breakpoints from the disjoint training windows.
 
         Parameters
@@ -366,7 +377,7 @@ class SFA(TransformerMixin, BaseEstimator):
         )
         return self
 
-    def symbols(self, X):
+    def symbols(self, X) -> np.ndarray:
         """Symbols of every window, shape (n_series, n_windows, word_length).
 
         Parameters
@@ -384,7 +395,7 @@ class SFA(TransformerMixin, BaseEstimator):
         values = fourier_values(X, self.window_size_, self.word_length, self.norm_mean)
         return symbolize(values, self.breakpoints_)
 
-    def transform(self, X):
+    def transform(self, X) -> np.ndarray:
         """Word of every sliding window, as an integer code.
 
         Parameters
@@ -393,7 +404,7 @@ class SFA(TransformerMixin, BaseEstimator):
 
         Returns
         -------
-        words : ndarray of shape (n_series, n_timepoints - window_size_ + 1)
+        words : ndarray of shape ``(n_series, n_timepoints - window_size_ + 1)``
             int64 codes: the symbols read as a base-``alphabet_size`` number, first
             symbol most significant (e.g. with 4 letters "bad" = 1·16 + 0·4 + 3).
             :func:`word_strings` turns them into letters.

@@ -2,6 +2,7 @@
 
 import logging
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -10,6 +11,7 @@ from sklearn.utils import Bunch
 
 from pdm2learn.hardware._gcode import check_feedrate
 from pdm2learn.hardware._plans import LABEL_BYTES, ScanPlan
+from pdm2learn.hardware._sensor_link import Waveform
 
 __all__ = ["Scanner", "Shot"]
 
@@ -33,21 +35,10 @@ class Shot:
         Stage position read back (``M400`` then ``M114``) in mm.
     angle : float
         Turntable angle read back in rad.
-    waveform : ndarray of int16
-        ADC codes (times ``lsb`` of the controller: volts).
-    fs : float
-        Sample rate in Hz.
-    seq : int
-        Frame sequence number.
-    t_trigger : float
-        Trigger time in s since the sensor controller booted.
-    t_host : float
-        Host time (Unix s) when the waveform arrived.
-    n_average : int
-    clipped : bool
-    lost_frames : tuple of int
-        Frames lost on the link while this shot was acquired (lost waveforms
-        were acquired again; see :attr:`Waveform.lost`).
+    waveform : Waveform
+        What the sensor controller delivered: ADC codes (``samples``), sample
+        rate, sequence number, trigger and host times, averaging, clipping and
+        the frames lost on the link meanwhile (``lost``).
     """
 
     shot: int
@@ -56,24 +47,18 @@ class Shot:
     plan: dict
     position: np.ndarray
     angle: float
-    waveform: np.ndarray
-    fs: float
-    seq: int
-    t_trigger: float
-    t_host: float
-    n_average: int
-    clipped: bool
-    lost_frames: tuple
+    waveform: Waveform
 
-    def record(self):
+    def record(self) -> dict:
         """The shot as a row of the shot table (docs/shots.md) plus its waveform."""
         sx, sy, sz = (float(v) for v in self.position)
+        wave = self.waveform
         return {
             "shot": self.shot, "point": self.point, "repeat": self.repeat,
             **self.plan, "sx": sx, "sy": sy, "sz": sz, "theta": float(self.angle),
-            "seq": self.seq, "t_trigger": self.t_trigger, "t_host": self.t_host,
-            "n_average": self.n_average, "clipped": self.clipped,
-            "waveforms": self.waveform,
+            "seq": wave.seq, "t_trigger": wave.t_trigger, "t_host": wave.t_host,
+            "n_average": wave.n_average, "clipped": wave.clipped,
+            "waveforms": wave.samples,
         }  # fmt: skip
 
 
@@ -141,11 +126,11 @@ class Scanner:
     def __repr__(self):
         return f"{type(self).__name__}({self.motion!r}, {self.sensor!r})"
 
-    def n_shots(self, plan):
+    def n_shots(self, plan) -> int:
         """Shots a plan takes."""
         return len(plan) * self.shots_per_point
 
-    def prepare(self, angle=0.0):
+    def prepare(self, angle=0.0) -> dict:
         """Connect, home, declare the table's ``angle`` (rad), configure the sensor.
 
         Returns
@@ -180,7 +165,7 @@ class Scanner:
         }
         return self.metadata
 
-    def scan(self, plan, start=0, angle=0.0, indices=None):
+    def scan(self, plan, start=0, angle=0.0, indices=None) -> Iterator[Shot]:
         """Run ``plan`` from shot ``start``; yield each :class:`Shot` as it comes.
 
         ``angle`` (rad) is where the table stands now (0 for a new scan).
@@ -199,14 +184,10 @@ class Scanner:
             if point != here_point:
                 here, here_point = self._go(plan, point), point
             position, read_angle = here
-            wave = self.sensor.acquire(software_trigger=self.software_trigger)
             yield Shot(
                 shot=index, point=point, repeat=repeat, plan=plan.point(point),
-                position=position, angle=read_angle, waveform=wave.samples,
-                fs=wave.fs, seq=wave.seq,
-                t_trigger=wave.t_trigger, t_host=wave.t_host,
-                n_average=wave.n_average, clipped=wave.clipped,
-                lost_frames=wave.lost,
+                position=position, angle=read_angle,
+                waveform=self.sensor.acquire(software_trigger=self.software_trigger),
             )  # fmt: skip
 
     def _go(self, plan, point):
@@ -226,7 +207,7 @@ class Scanner:
         return np.array([pos.x, pos.y, pos.z]), angle
 
     def acquire(self, plan, path, resume=False, progress=None, salvage=False,
-                on_shot=None):  # fmt: skip
+                on_shot=None) -> Bunch:  # fmt: skip
         """Run ``plan``, appending every shot to the scan file ``path``.
 
         Each shot is written with its checksum and flushed as it arrives, so
@@ -319,8 +300,8 @@ class Scanner:
                         )
                     elif shot.shot == todo[0]:  # the sensor is configured now
                         self._check_same(path, writer.attrs, self._measured())
-                    writer.append(shot.record(), shot.lost_frames)
-                    lost.extend(shot.lost_frames)
+                    writer.append(shot.record(), shot.waveform.lost)
+                    lost.extend(shot.waveform.lost)
                     if progress is not None:
                         progress(len(writer), total)
                     if on_shot is not None:

@@ -2,21 +2,20 @@
 
 import numbers
 import warnings
+from typing import Self
 
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
-from sklearn.utils.validation import (
-    _check_sample_weight,
-    check_is_fitted,
-    validate_data,
-)
+from sklearn.utils.validation import check_is_fitted, validate_data
 
+from pdm2learn._compat import check_sample_weight
 from pdm2learn._validation import (
     modality_columns,
     modality_feature_names_in,
     validate_for_transform,
 )
 from pdm2learn.acoustics import sound_speed
+from pdm2learn.exceptions import MissingModalityWarning
 from pdm2learn.rectification._robust import LOSSES, fit_robustly
 from pdm2learn.rectification._variance import VARIANCE_METHODS, measurement_weights
 
@@ -40,7 +39,7 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
       warns and is reported ``NaN``;
     - the weight of each reading: ``sample_weight`` if given, else the inverse
       of its measurement variance, estimated from the repeated shots at each
-      commanded distance as ``variance`` says (``docs/ranging.md``,
+      commanded distance as ``variance`` says (``docs/rectification.md``,
       Rectification, compares the choices);
     - ``loss="huber"``: Huber's robust fit by iteratively reweighted least
       squares, reporting the readings it down-weighted in ``downweighted_``;
@@ -68,10 +67,10 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
 
     Attributes
     ----------
-    maps_ : list of callable or None, of length n_features_in_
+    maps_ : list of callable or None, of length ``n_features_in_``
         The fitted map of each column (``None`` for a column that had no
         readings in training).
-    downweighted_ : ndarray of bool of shape (n_samples, n_features_in_)
+    downweighted_ : ndarray of bool of shape ``(n_samples, n_features_in_)``
         Over the training rows: ``True`` where the Huber fit down-weighted
         the reading (its residual was beyond 1.345 robust standard
         deviations). All ``False`` for ``loss="squared"`` and for missing
@@ -82,11 +81,11 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
         Sound speed in m/s at ``fit_temperature_`` and ``humidity``.
     n_features_in_ : int
         Number of input columns (ToF modalities).
-    feature_names_in_ : ndarray of shape (n_features_in_,)
+    feature_names_in_ : ndarray of shape ``(n_features_in_,)``
         Input column names, when the input had them.
     """
 
-    def fit(self, X, y, sample_weight=None):
+    def fit(self, X, y, sample_weight=None) -> Self:
         """Fit one map per column of times of flight.
 
         Parameters
@@ -106,7 +105,7 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
         self._check_base_params()
         self._check_params()
         if sample_weight is not None:
-            sample_weight = _check_sample_weight(sample_weight, X)
+            sample_weight = check_sample_weight(sample_weight, X)
         self.fit_temperature_ = self._temperature()
         self.fit_sound_speed_ = self._sound_speed()
         self.downweighted_ = np.zeros(X.shape, dtype=bool)
@@ -117,7 +116,7 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
                 warnings.warn(
                     f"Column {j} has no readings in the training data (all NaN): that "
                     "modality will be reported as NaN.",
-                    UserWarning,
+                    MissingModalityWarning,
                     stacklevel=2,
                 )
                 self.maps_.append(None)
@@ -136,7 +135,7 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
             self.maps_.append(column_map)
         return self
 
-    def transform(self, X, temperature=None):
+    def transform(self, X, temperature=None) -> np.ndarray:
         """Distances from times of flight.
 
         Parameters
@@ -179,7 +178,7 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
                 out[finite, j] = column_map(t[finite])
         return out
 
-    def get_feature_names_out(self, input_features=None):
+    def get_feature_names_out(self, input_features=None) -> np.ndarray:
         """``d_oa``, ``d_us`` for ``tof_oa``, ``tof_us`` inputs; ``d_<name>`` else."""
         check_is_fitted(self)
         names = modality_feature_names_in(self, input_features, "tof")

@@ -2,6 +2,7 @@
 
 import numbers
 import warnings
+from typing import Self
 
 import numpy as np
 import pandas as pd
@@ -16,6 +17,7 @@ from pdm2learn._validation import (
     squeeze_channel,
     validate_for_transform,
 )
+from pdm2learn.exceptions import OutOfRangeWarning, TrainingSlipWarning
 from pdm2learn.tof._detection import detection_threshold
 from pdm2learn.tof._discovery import ROUND_TRIPS, find_arrival_line, learn_template
 from pdm2learn.tof._kernel import Kernel, reference_point
@@ -201,7 +203,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
         self.n_references = n_references
         self.n_jobs = n_jobs
 
-    def fit(self, X, y=None):
+    def fit(self, X, y=None) -> Self:
         """Find the search windows, reference pulses and carrier offsets.
 
         Parameters
@@ -284,7 +286,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
                 self._learn_references(waveforms, distance, tof, length, fs)
         return self
 
-    def fit_transform(self, X, y=None):
+    def fit_transform(self, X, y=None) -> np.ndarray:
         """Fit, then the training shots' times of flight, slipped ones as ``NaN``.
 
         A training shot whose reading lies about a carrier cycle away from a
@@ -328,7 +330,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
                 f"{total} training reading(s) lie about a carrier cycle off their "
                 f"neighbours' ({found}) and are left out (NaN); they are listed in "
                 "training_slips_. Record more shots at those distances if many slip.",
-                UserWarning,
+                TrainingSlipWarning,
                 stacklevel=2,
             )
         return tof
@@ -532,7 +534,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
             raise ValueError(f"{modality}_template is all zeros.")
         return template / norm
 
-    def estimate(self, X):
+    def estimate(self, X) -> pd.DataFrame:
         """Times of flight with their quality and signal-to-noise ratio.
 
         Parameters
@@ -580,7 +582,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
             self._warn_outside(int(outside.sum()))
         return result
 
-    def transform(self, X):
+    def transform(self, X) -> np.ndarray:
         """One-way times of flight.
 
         Parameters
@@ -597,7 +599,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
         result = self._estimate(X)
         return np.column_stack([result["tof_oa"], result["tof_us"]])
 
-    def get_feature_names_out(self, input_features=None):
+    def get_feature_names_out(self, input_features=None) -> np.ndarray:
         """Output column names: ``tof_oa``, ``tof_us``."""
         check_is_fitted(self)
         return np.asarray(["tof_oa", "tof_us"], dtype=object)
@@ -690,7 +692,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
             f"{outside} pulse(s) lie at the edge of {where} and are reported as "
             "NaN: the target is out of range. Fit with working_range (or windows) "
             "covering the distances you need.",
-            UserWarning,
+            OutOfRangeWarning,
             stacklevel=4,
         )
 
