@@ -56,6 +56,7 @@ PUBLIC_MODULES = (
     "simulation",
     "experiments",
     "workflow",
+    "interop",
     "plugins",
     "exceptions",
     "acoustics",

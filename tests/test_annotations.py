@@ -11,7 +11,7 @@ import pytest
 ANNOTATED = [
     "preprocessing", "tof", "rectification", "fusion", "pipeline",
     "classification", "calibration", "reconstruction", "hardware", "sources",
-    "datasets", "simulation", "experiments", "plugins", "acoustics",
+    "datasets", "simulation", "experiments", "plugins", "acoustics", "interop",
 ]  # fmt: skip
 
 

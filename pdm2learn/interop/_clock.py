@@ -29,7 +29,7 @@ class TriggerClock:
     def __init__(self):
         self.offset = None
 
-    def stamp(self, t_trigger, t_host):
+    def stamp(self, t_trigger, t_host) -> int:
         """The shot's trigger instant as Unix time in integer ns."""
         self._update(float(t_host) - float(t_trigger))
         return _ns(t_trigger) + _ns(self.offset)
@@ -43,7 +43,7 @@ class TriggerClock:
         return rebooted
 
     @classmethod
-    def stamps(cls, t_trigger, t_host):
+    def stamps(cls, t_trigger, t_host) -> np.ndarray:
         """Stamps of a whole recording: each boot's offset from all its shots.
 
         Returns

@@ -40,7 +40,7 @@ class Derivation:
         self.calibration = _loaded(calibration, load_calibration)
         self.classifier = _loaded(classifier, lambda p: load_model(p, "classifier"))
 
-    def check(self, fs):
+    def check(self, fs) -> None:
         """Refuse models built for another sample rate than ``fs`` (Hz)."""
         from pdm2learn.workflow._scans import check_same_rate
 
@@ -50,7 +50,7 @@ class Derivation:
             if model is not None:
                 check_same_rate(scan, model, what)
 
-    def apply(self, shots, waveforms):
+    def apply(self, shots, waveforms) -> Bunch:
         """Distances, points and materials of some shots.
 
         Parameters

@@ -2,13 +2,17 @@
 
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from collections.abc import Iterator
 
 __all__ = ["follow_scan"]
 
 
-def follow_scan(path, interval=0.2, stop=None):
+def follow_scan(path, interval=0.2, stop=None) -> "Iterator[tuple]":
     """Yield the shots of a scan file as they are written, until its writer ends.
 
     The file may not exist yet (the scanner creates it at the first shot). A

@@ -55,7 +55,7 @@ class LiveView:
         self.classifier = classifier
         self._server = None
 
-    def start(self):
+    def start(self) -> "LiveView":
         """Load the models, start the server and advertise the topics."""
         try:
             import foxglove
@@ -97,7 +97,7 @@ class LiveView:
         """Publish one shot: the scanner's ``on_shot(shot, attrs)`` listener."""
         self.publish(shot.record(), attrs)
 
-    def publish(self, record, attrs):
+    def publish(self, record, attrs) -> None:
         """Publish one shot given as its row of the shot table.
 
         Parameters
@@ -130,7 +130,7 @@ class LiveView:
         ), stamp)  # fmt: skip
         self.n_shots += 1
 
-    def has_clients(self):
+    def has_clients(self) -> bool:
         """Whether a client subscribes to a topic (e.g. to wait for Foxglove)."""
         return any(channel.has_sinks() for channel in self.channels.values())
 
@@ -138,7 +138,7 @@ class LiveView:
         for topic, message in pairs:
             self.channels[topic].log(self._messages.serialize(message), log_time=stamp)
 
-    def close(self):
+    def close(self) -> None:
         """Stop the server (idempotent)."""
         if self._server is not None:
             self._server.stop()

@@ -23,7 +23,9 @@ __all__ = ["export_rosbag", "load_rosbag"]
 _BLOCK = 256  # shots read, ranged and written at a time
 
 
-def export_rosbag(scan, out, ranging=None, calibration=None, classifier=None):
+def export_rosbag(
+    scan, out, ranging=None, calibration=None, classifier=None
+) -> Bunch:
     """Write a scan as a ROS 2 bag (rosbag2, MCAP storage, ROS 2 Jazzy messages).
 
     Every shot becomes its messages on the topics of docs/interop.md, stamped
@@ -142,7 +144,7 @@ def _connection(writer, topic):
                                  offered_qos_profiles=qos)  # fmt: skip
 
 
-def load_rosbag(path):
+def load_rosbag(path) -> Bunch:
     """Read a bag written by :func:`export_rosbag` back as a scan.
 
     Parameters

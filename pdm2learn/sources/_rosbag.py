@@ -1,6 +1,15 @@
 """Playing a ROS 2 bag of a scan back through the scanner, as if it were the rig."""
 
+from typing import TYPE_CHECKING
+
 from pdm2learn.sources._replay import ReplayRig
+
+if TYPE_CHECKING:
+    from collections.abc import Iterator
+
+    from sklearn.utils import Bunch
+
+    from pdm2learn.hardware import Shot
 
 __all__ = ["RosbagReplay"]
 
@@ -46,11 +55,11 @@ class RosbagReplay(ReplayRig):
             self._data = load_rosbag(self.path)
         return self._data
 
-    def scan(self, plan, start=0):
+    def scan(self, plan, start=0) -> "Iterator[Shot]":
         self._check_plan(plan)
         return super().scan(plan, start)
 
-    def acquire(self, plan, path, **options):
+    def acquire(self, plan, path, **options) -> "Bunch":
         self._check_plan(plan)
         return super().acquire(plan, path, **options)
 
@@ -61,10 +70,10 @@ class RosbagReplay(ReplayRig):
                 "its own plan (source.plan; pdm2 scan --replay BAG)."
             )
 
-    def metadata(self):
+    def metadata(self) -> dict:
         return {**super().metadata(), "source": "rosbag"}
 
-    def close(self):
+    def close(self) -> None:
         # The bag was read whole: nothing stays open.
         self._data = None
         self._scanner = None
