@@ -7,6 +7,7 @@ Nothing here reads the simulator's internals.
 """
 
 import copy
+import re
 import warnings
 
 import numpy as np
@@ -423,15 +424,24 @@ def test_bad_waveforms_raise(small, make_X, match):
         CrossCorrelationToF(fs=fs).fit(X_bad, y)
 
 
+_WINDOW = (
+    r"The 'oa_window' parameter of CrossCorrelationToF must be a \(start, stop\) "
+    r"pair in seconds \(s\) with 0 <= start < stop <= 0.01, typically "
+    r"\(5e-05, 9e-05\) s or None. "
+)
+
+
 @pytest.mark.parametrize(
     ("window", "match"),
     [
         ((0.0, 400e-6), r"oa_window=\(0, 0.0004\) s lies outside the record of 3200"),
-        ((-1e-6, 100e-6), r"oa_window=\(-1e-06, 0.0001\) s lies outside the record"),
-        ((100e-6, 50e-6), r"lies outside the record .* choose 0 <= start < stop"),
-        (5.0, r"oa_window must be a \(start, stop\) pair of times in s, got 5.0"),
+        ((-1e-6, 100e-6), _WINDOW + r"Got \(-1e-06, 0.0001\) instead"),
+        ((100e-6, 50e-6), _WINDOW + r"Got \(0.0001, 5e-05\) instead"),
+        (5.0, _WINDOW + "Got 5.0 instead"),
+        # In µs, not s: beyond any record.
+        ((50.0, 90.0), _WINDOW + r"Got \(50.0, 90.0\) instead"),
     ],
-    ids=["past-end", "before-start", "reversed", "not-a-pair"],
+    ids=["past-end", "before-start", "reversed", "not-a-pair", "microseconds"],
 )
 def test_windows_outside_the_record_raise(small, window, match):
     X, _, fs = small
@@ -439,13 +449,60 @@ def test_windows_outside_the_record_raise(small, window, match):
         CrossCorrelationToF(fs=fs, oa_window=window, us_window=(120e-6, 200e-6)).fit(X)
 
 
-@pytest.mark.parametrize("fs", [0.0, -10e6, np.inf])
-def test_non_positive_fs_raises(small, fs):
+@pytest.mark.parametrize("fs", [0.0, -10e6, np.inf, 10.0, "10 MHz"])
+def test_implausible_fs_raises(small, fs):
     X, y, _ = small
     with pytest.raises(
-        ValueError, match="fs must be a positive sample rate in Hz, got"
+        ValueError,
+        match=r"The 'fs' parameter of CrossCorrelationToF must be a float in the "
+        r"range \[1000, 1e\+11\] in hertz \(Hz\), typically 1e\+07 Hz. Got "
+        + re.escape(repr(fs)),
     ):
         CrossCorrelationToF(fs=fs).fit(X, y)
+
+
+@pytest.mark.parametrize(
+    ("params", "match"),
+    [
+        # Microseconds meant, seconds given: a 3 mm error if it were accepted.
+        (
+            {"window_margin": 0.5},
+            r"The 'window_margin' parameter of CrossCorrelationToF must be a float "
+            r"in the range \[0, 0.0001\] in seconds \(s\), typically 5e-06 s. "
+            r"Got 0.5 instead.",
+        ),
+        (
+            {"window_margin": "5us"},
+            r"'window_margin' parameter .* in seconds \(s\).* Got '5us' instead",
+        ),
+        (
+            {"template_duration": 8.0},
+            r"The 'template_duration' parameter of CrossCorrelationToF must be a "
+            r"float in the range \(0, 0.0001\] in seconds \(s\), typically 8e-06 "
+            r"s. Got 8.0 instead.",
+        ),
+        (
+            {"working_range": (6000.0, 18000.0)},
+            r"The 'working_range' parameter of CrossCorrelationToF must be a "
+            r"\(near, far\) pair in millimetres \(mm\) with 0 <= near < far <= "
+            r"1000, typically \(3, 30\) mm or None. Got \(6000.0, 18000.0\)",
+        ),
+        (
+            {"oa_template": "pulse"},
+            r"The 'oa_template' parameter of CrossCorrelationToF must be an "
+            r"array-like or None. Got 'pulse' instead.",
+        ),
+        (
+            {"n_jobs": 1.5},
+            r"The 'n_jobs' parameter of CrossCorrelationToF must be an instance "
+            r"of 'int' or None. Got 1.5 instead.",
+        ),
+    ],
+)
+def test_parameters_in_the_wrong_unit_or_type_raise(small, params, match):
+    X, y, fs = small
+    with pytest.raises((ValueError, TypeError), match=match):
+        CrossCorrelationToF(fs=fs, **params).fit(X, y)
 
 
 @pytest.mark.parametrize("y", [None, "one-distance"])
@@ -478,8 +535,8 @@ def test_bad_subsample_name_raises(small):
     X, y, fs = small
     with pytest.raises(
         ValueError,
-        match=r"subsample must be one of \('cosine', 'parabolic', 'none'\), "
-        "got 'spline'",
+        match=r"The 'subsample' parameter of CrossCorrelationToF must be a str "
+        r"among \{.*'cosine'.*\}. Got 'spline' instead.",
     ):
         CrossCorrelationToF(fs=fs, subsample="spline").fit(X, y)
 

@@ -1,23 +1,20 @@
 """Time of flight of the OA and US pulses by cross-correlation (paper §III-A)."""
 
-import numbers
 import warnings
+from numbers import Integral, Real
+from typing import ClassVar
 
 import numpy as np
-import pandas as pd
 from scipy import fft
-from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.parallel import Parallel, delayed
-from sklearn.utils.validation import check_is_fitted, validate_data
 
-from pdm2learn._validation import (
-    check_fs,
-    check_magnitude,
-    squeeze_channel,
-    validate_for_transform,
-)
+from pdm2learn.tof._base import BaseToFEstimator, us_search_window
 from pdm2learn.tof._detection import detection_threshold
-from pdm2learn.tof._discovery import ROUND_TRIPS, find_arrival_line, learn_template
+from pdm2learn.tof._discovery import (
+    ROUND_TRIPS,
+    find_search_windows,
+    learn_template,
+)
 from pdm2learn.tof._kernel import Kernel, reference_point
 from pdm2learn.tof._peak import SUBSAMPLE_METHODS
 from pdm2learn.tof._references import learn_references
@@ -27,21 +24,16 @@ from pdm2learn.tof._tracking import (
     learn_path_difference,
     reconcile,
 )
+from pdm2learn.utils import Interval, Quantity, Span, StrOptions
 
 __all__ = ["CrossCorrelationToF"]
 
 _CHUNK = 256  # waveforms per FFT batch: its complex buffers (~2 MB) stay in cache
-# Sound speeds in air from −90 °C to +130 °C (Cramer's formula's 331 m/s at
-# 0 °C ± 0.6 m/s/K): a training line outside them is not sound in air.
-_MIN_SOUND_SPEED, _MAX_SOUND_SPEED = 250.0, 450.0  # m/s
-# The correlation runs in single precision (max 3.4e38) over windows of up to
-# ~1e4 samples: samples up to 1e30 leave its sums far from overflow.
-_MAX_SAMPLE = 1e30
 # Per-modality columns of ``estimate``.
 _COLUMNS = ("tof", "quality", "snr", "margin", "cycles")
 
 
-class CrossCorrelationToF(TransformerMixin, BaseEstimator):
+class CrossCorrelationToF(BaseToFEstimator):
     """One-way times of flight of the OA and US pulses by cross-correlation.
 
     Each modality's pulse is located by correlating the waveform, inside that
@@ -65,12 +57,13 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
 
     ``fit`` finds what the paper chose by hand: the search windows, from the
     arrival-time geometry of labelled training waveforms (see
-    ``pdm2learn.tof._discovery``) over the ``working_range``, and the reference
-    pulses, as the aligned average of the strongest training pulses. Either can
-    be given instead. ``fit_transform``, which a ``Pipeline`` calls in its own
-    ``fit``, also reports training shots whose reading is about a carrier cycle
-    off their neighbours' (``training_slips_``) and returns them as ``NaN``, so
-    that the stages after it are not fitted on them.
+    :func:`find_search_windows`) over the ``working_range``, and the reference
+    pulses, as the aligned average of the strongest training pulses
+    (:func:`learn_template`). Either can be given instead. ``fit_transform``,
+    which a ``Pipeline`` calls in its own ``fit``, also reports training shots
+    whose reading is about a carrier cycle off their neighbours'
+    (``training_slips_``) and returns them as ``NaN``, so that the stages
+    after it are not fitted on them.
 
     Parameters
     ----------
@@ -160,6 +153,21 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
     n_features_in_ : int
         Samples per waveform.
 
+    Notes
+    -----
+    ``estimate`` reports, besides ``tof_oa`` and ``tof_us`` (one-way, s;
+    ``NaN`` = no echo): ``quality_oa`` and ``quality_us`` (normalised
+    correlation of the pulse with the reference, in [-1, 1]), ``snr_oa`` and
+    ``snr_us`` (matched-filter envelope peak over the correlation's noise, in
+    dB; a pulse is reported where it reaches ``detection_threshold_``),
+    ``margin_oa`` and ``margin_us`` (how clearly the chosen carrier cycle wins
+    over its neighbours: ``1 - c₁/c₀``, with ``c₀`` the correlation at the
+    chosen peak and ``c₁`` the larger one a carrier period before or after
+    it, in the matched second pass when there is one; 0 when a neighbouring
+    cycle matches as well) and ``cycles_oa``, ``cycles_us`` (carrier cycles
+    removed from the reading because the two modalities disagreed by them,
+    see ``path_difference_``; 0 almost always).
+
     Examples
     --------
     >>> from pdm2learn.datasets import make_ranging
@@ -172,6 +180,28 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
     array([[67.9, 67.6],
            [67.9, 67.6]])
     """
+
+    _parameter_constraints: ClassVar[dict] = {
+        **BaseToFEstimator._parameter_constraints,
+        "oa_window": [Span(0, 1e-2, unit="s", typical=(50e-6, 90e-6)), None],
+        "us_window": [Span(0, 1e-2, unit="s", typical=(110e-6, 170e-6)), None],
+        "oa_template": ["array-like", None],
+        "us_template": ["array-like", None],
+        "template_duration": [
+            Quantity(Real, 0, 1e-4, closed="right", unit="s", typical=8e-6)
+        ],
+        "window_margin": [
+            Quantity(Real, 0, 1e-4, closed="both", unit="s", typical=5e-6)
+        ],
+        "working_range": [
+            Span(0, 1e3, unit="mm", typical=(3, 30), what="near, far"),
+            None,
+        ],
+        "subsample": [StrOptions(set(SUBSAMPLE_METHODS))],
+        "false_alarm": [Interval(Real, 0, 1, closed="right")],
+        "n_references": [Interval(Integral, 1, None, closed="left")],
+        "n_jobs": [Integral, None],
+    }
 
     def __init__(
         self,
@@ -201,38 +231,29 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
         self.n_references = n_references
         self.n_jobs = n_jobs
 
-    def fit(self, X, y=None):
-        """Find the search windows, reference pulses and carrier offsets.
-
-        Parameters
-        ----------
-        X : array-like of shape (n_waveforms, n_timepoints) or (n_waveforms, 1, n_t)
-            Band-passed training waveforms.
-        y : array-like of shape (n_waveforms,), default=None
-            Target distance in mm of each waveform. Needed (with at least two
-            distinct distances) only when a window is to be found.
-
-        Returns
-        -------
-        self : CrossCorrelationToF
-        """
-        X = squeeze_channel(X)
-        if y is None:
-            X = validate_data(self, X, dtype=[np.float64, np.float32])
-        else:
-            X, y = validate_data(
-                self, X, y, dtype=[np.float64, np.float32], y_numeric=True
-            )
-        waveforms = X.astype(np.float64, copy=False)
-        check_magnitude(waveforms, _MAX_SAMPLE, "The waveforms")
-        fs = check_fs(self.fs)
-        self._check_params()
+    def _fit(self, X, y):
+        """Find the search windows, reference pulses and carrier offsets."""
+        waveforms = X
+        fs = float(self.fs)
         length = max(1, round(self.template_duration * fs))
         windows = {"oa": self.oa_window, "us": self.us_window}
         self.sound_speed_ = self.internal_path_ = self.working_range_ = None
         self._line = None
         if any(w is None for w in windows.values()):
-            windows = self._discover_windows(waveforms, y, fs, length, windows)
+            found = find_search_windows(
+                waveforms,
+                y,
+                fs,
+                template_duration=self.template_duration,
+                window_margin=self.window_margin,
+                working_range=self.working_range,
+                windows=windows,
+            )
+            windows = found.windows
+            self._line = (found.intercept, found.slope)
+            self.sound_speed_ = found.sound_speed
+            self.internal_path_ = found.internal_path
+            self.working_range_ = found.working_range
         self.windows_, self.templates_ = {}, {}
         for modality, window in windows.items():
             given = getattr(self, f"{modality}_template")
@@ -274,7 +295,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
         self.path_difference_ = None
         self.references_ = dict.fromkeys(ROUND_TRIPS)
         if self._line is not None:  # learned on this fit's own readings
-            distance = np.asarray(y, dtype=float)
+            distance = y
             tof = self._estimate(waveforms)
             self.path_difference_ = learn_path_difference(
                 distance, tof["tof_oa"], tof["tof_us"], self._cycles()["us"]
@@ -306,7 +327,7 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
         tof : ndarray of shape (n_waveforms, 2)
             Columns ``tof_oa`` and ``tof_us`` in s.
         """
-        result = self.fit(X, y)._estimate(X)
+        result = self.fit(X, y)._checked_estimate(X)
         tof = np.column_stack([result["tof_oa"], result["tof_us"]])
         if y is None or self._line is None:
             return tof
@@ -333,40 +354,6 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
             )
         return tof
 
-    def _check_params(self):
-        if self.subsample not in SUBSAMPLE_METHODS:
-            raise ValueError(
-                f"subsample must be one of {SUBSAMPLE_METHODS}, got {self.subsample!r}."
-            )
-        if not (
-            isinstance(self.false_alarm, numbers.Real)
-            and 0 < self.false_alarm <= 1
-        ):
-            raise ValueError(
-                "false_alarm must be a probability in (0, 1] (e.g. 1e-4: noise "
-                f"alone is reported as a pulse once in 10,000 shots), got "
-                f"{self.false_alarm!r}."
-            )
-        if self.working_range is not None:
-            try:
-                near, far = (float(v) for v in self.working_range)
-            except (TypeError, ValueError):
-                near = far = np.nan
-            if not (np.isfinite(near) and np.isfinite(far) and 0 <= near < far):
-                raise ValueError(
-                    "working_range must be a (near, far) pair of distances in mm "
-                    f"with 0 <= near < far, got {self.working_range!r}."
-                )
-        if (
-            isinstance(self.n_references, bool)
-            or not isinstance(self.n_references, numbers.Integral)
-            or self.n_references < 1
-        ):
-            raise ValueError(
-                "n_references must be an integer >= 1 (1: one reference pulse, "
-                f"no second pass), got {self.n_references!r}."
-            )
-
     def _threshold(self, modality, n_lags):
         """Detection threshold in dB for searches of ``n_lags`` lags (array)."""
         # Searches come in few sizes (the window, the narrowed US search):
@@ -384,77 +371,6 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
             )
             memo.update(zip(missing, np.atleast_1d(solved).tolist(), strict=True))
         return np.array([memo[n] for n in sizes])[index].reshape(np.shape(n_lags))
-
-    def _discover_windows(self, waveforms, y, fs, length, windows):
-        if y is None or np.unique(y).size < 2:
-            raise ValueError(
-                "CrossCorrelationToF finds its search windows from the arrival-time "
-                "geometry of training waveforms at known distances: call "
-                "fit(X, y) with y = target distance in mm at two or more distinct "
-                "distances, or pass oa_window and us_window."
-            )
-        y = np.asarray(y, dtype=float)
-        duration = waveforms.shape[1] / fs
-        # A pulse can only be in the record if its distance is within what
-        # sound in air travels in it: ~0.11 mm/µs one way.
-        reach_mm = _MAX_SOUND_SPEED * 1e3 * duration
-        if np.any(y <= 0) or np.any(y > reach_mm):
-            raise ValueError(
-                f"y must be target distances in mm, each > 0 and at most "
-                f"{reach_mm:.0f} mm (sound in air crosses no more in the "
-                f"{duration * 1e6:.0f} µs record); got {np.min(y):g} to "
-                f"{np.max(y):g}. Give the distances in mm."
-            )
-        half = 0.5 * length / fs
-        # Envelope peaks locate pulses to well under a microsecond; the beam's
-        # delay bias moves OA and US apart by less than that.
-        tolerance = max(2.0 / fs, 1e-6)
-        u, s, support = find_arrival_line(waveforms, y, fs, tolerance)
-        speed = 1e-3 / s if s != 0 else np.inf
-        if not _MIN_SOUND_SPEED <= speed <= _MAX_SOUND_SPEED:
-            raise ValueError(
-                "The training pulses' arrival times do not follow the distances y "
-                f"as sound in air would: they imply a sound speed of {speed:.0f} m/s "
-                f"(air: {_MIN_SOUND_SPEED:.0f}–{_MAX_SOUND_SPEED:.0f} m/s). Check "
-                "that y is in mm (6–18 mm given in metres implies a speed 1000 "
-                "times too small) and that each distance belongs to its waveform."
-            )
-        self._line = (u, s)
-        self.sound_speed_ = speed
-        self.internal_path_ = u / s
-        near, far = self.working_range_ = self._working_range(y, half)
-        found = dict(windows)
-        for modality, k in ROUND_TRIPS.items():
-            if found[modality] is not None:
-                continue
-            if support[modality] < max(2, 0.2 * min(len(y), 400)):
-                continue  # no such pulse in (most of) the training data
-            first = k * (u + s * near) - half - self.window_margin
-            last = k * (u + s * far) + half + self.window_margin
-            found[modality] = (max(first, 0.0), min(last, duration))
-        if all(w is None for w in found.values()):
-            raise ValueError(
-                "No pulse in the training waveforms lies where the distances y put "
-                "it (for either modality, at most "
-                f"{max(support.values())} of {len(y)} shots): check that y is in mm, "
-                "positive, and in the order of the waveforms, or pass oa_window "
-                "and us_window."
-            )
-        return found
-
-    def _working_range(self, y, half):
-        """The distances the windows cover, given or widened from the training."""
-        if self.working_range is not None:  # checked in _check_params
-            near, far = (float(v) for v in self.working_range)
-            return near, far
-        d_min, d_max = float(np.min(y)), float(np.max(y))
-        near = 0.5 * d_min
-        # The OA window must end before the nearest target's US echo begins:
-        # u + s·far + reach < 2(u + s·near) - reach.
-        reach = (half + self.window_margin) * self.sound_speed_ * 1e3  # mm
-        limit = self.internal_path_ + 2 * near - 2 * reach
-        far = max(min(d_max + (d_max - d_min), limit), d_max)
-        return near, far
 
     def _learn_references(self, waveforms, distance, tof, length, fs):
         """Second-pass references from the training shots that did not slip."""
@@ -532,40 +448,8 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
             raise ValueError(f"{modality}_template is all zeros.")
         return template / norm
 
-    def estimate(self, X):
-        """Times of flight with their quality and signal-to-noise ratio.
-
-        Parameters
-        ----------
-        X : array-like of shape (n_waveforms, n_timepoints) or (n_waveforms, 1, n_t)
-            Band-passed waveforms.
-
-        Returns
-        -------
-        result : pandas.DataFrame
-            Columns ``tof_oa`` and ``tof_us`` (one-way, s; ``NaN`` = no echo),
-            ``quality_oa`` and ``quality_us`` (normalised correlation of the pulse
-            with the reference, in [-1, 1]), ``snr_oa`` and ``snr_us``
-            (matched-filter envelope peak over the correlation's noise, in dB;
-            a pulse is reported where it reaches ``detection_threshold_``) and
-            ``margin_oa`` and ``margin_us`` (how clearly the chosen carrier cycle
-            wins over its neighbours: ``1 - c₁/c₀``, with ``c₀`` the correlation
-            at the chosen peak and ``c₁`` the larger one a carrier period
-            before or after it, in the matched second pass when there is one;
-            0 when a neighbouring cycle matches as well) and ``cycles_oa``,
-            ``cycles_us`` (carrier cycles removed from the reading because the
-            two modalities disagreed by them, see ``path_difference_``; 0
-            almost always).
-        """
-        return pd.DataFrame(self._estimate(X))
-
     def _estimate(self, X):
-        # Named attributes spare check_is_fitted its scan of every attribute.
-        check_is_fitted(self, "_kernels")
-        waveforms = validate_for_transform(
-            self, squeeze_channel(X), dtype=[np.float64, np.float32]
-        )
-        check_magnitude(waveforms, _MAX_SAMPLE, "The waveforms")
+        waveforms = X
         if waveforms.shape[0] <= _CHUNK:  # one batch: skip the thread pool
             result = self._estimate_chunk(waveforms)
         else:
@@ -579,28 +463,6 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
         if outside.any():
             self._warn_outside(int(outside.sum()))
         return result
-
-    def transform(self, X):
-        """One-way times of flight.
-
-        Parameters
-        ----------
-        X : array-like of shape (n_waveforms, n_timepoints) or (n_waveforms, 1, n_t)
-            Band-passed waveforms.
-
-        Returns
-        -------
-        tof : ndarray of shape (n_waveforms, 2)
-            Columns ``tof_oa`` and ``tof_us`` in s; the US round trip is halved.
-            ``NaN`` where the modality has no echo.
-        """
-        result = self._estimate(X)
-        return np.column_stack([result["tof_oa"], result["tof_us"]])
-
-    def get_feature_names_out(self, input_features=None):
-        """Output column names: ``tof_oa``, ``tof_us``."""
-        check_is_fitted(self)
-        return np.asarray(["tof_oa", "tof_us"], dtype=object)
 
     def _estimate_chunk(self, waveforms):
         fs = float(self.fs)
@@ -617,10 +479,9 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
             reference = kernel.start + self.reference_points_[modality]
             allowed = None
             if modality == "us" and oa_arrival is not None:
-                # Twice the OA arrival, as a lag of the template's first sample.
-                centre = 2 * oa_arrival * fs - reference
-                reach = self.window_margin * fs
-                allowed = (centre - reach, centre + reach)
+                # As lags of the template's first sample.
+                start, stop = us_search_window(oa_arrival, self.window_margin)
+                allowed = (start * fs - reference, stop * fs - reference)
             references = self.references_[modality]
             found = kernel.correlate(
                 waveforms,
@@ -691,13 +552,8 @@ class CrossCorrelationToF(TransformerMixin, BaseEstimator):
             "NaN: the target is out of range. Fit with working_range (or windows) "
             "covering the distances you need.",
             UserWarning,
-            stacklevel=4,
+            stacklevel=5,
         )
-
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.input_tags.three_d_array = True
-        return tags
 
 
 def _noise_gain(waveforms, template, max_shots=64):

@@ -13,10 +13,19 @@ training waveform, and could not collect votes anyway. The slope range keeps
 the multiples apart: a US echo read as OA would need a sound speed of ~170 m/s.
 """
 
+from typing import NamedTuple
+
 import numpy as np
 from scipy import signal
 
-__all__ = ["ROUND_TRIPS", "find_arrival_line", "learn_template", "noise_level"]
+__all__ = [
+    "ROUND_TRIPS",
+    "SearchWindows",
+    "find_arrival_line",
+    "find_search_windows",
+    "learn_template",
+    "noise_level",
+]
 
 ROUND_TRIPS = {"oa": 1, "us": 2}  # multiples k of t₁ of each modality's pulse
 _SOUND_SPEEDS = np.linspace(300.0, 400.0, 501)  # m/s, −50 °C … +125 °C in air
@@ -24,6 +33,9 @@ _MAX_PEAKS = 8  # envelope peaks kept per training waveform
 _DETECTION = 8.0  # envelope peak over noise to count as a pulse
 _MAX_SHOTS = 400  # training shots used for the vote (plenty for a line fit)
 _TEMPLATE_SHOTS = 16  # strongest shots averaged into a reference pulse
+# Sound speeds in air from −90 °C to +130 °C (Cramer's formula's 331 m/s at
+# 0 °C ± 0.6 m/s/K): a training line outside them is not sound in air.
+_MIN_SOUND_SPEED, _MAX_SOUND_SPEED = 250.0, 450.0  # m/s
 
 
 def noise_level(waveforms):
@@ -156,3 +168,128 @@ def _cut(waveform, first, length):
     if hi > lo:
         out[lo - first : hi - first] = waveform[lo:hi]
     return out
+
+
+class SearchWindows(NamedTuple):
+    """Search windows found from labelled training waveforms."""
+
+    windows: dict  # {"oa": (start, stop), "us": ...} in s, None: no such pulse
+    working_range: tuple  # (near, far) distances in mm the windows cover
+    intercept: float  # u of the unit-arrival line t₁ = u + s·d, in s
+    slope: float  # s of that line, in s/mm
+    sound_speed: float  # m/s, 1/slope
+    internal_path: float  # mm, the acoustic path inside the sensor, u/s
+
+
+def find_search_windows(
+    waveforms,
+    distance,
+    fs,
+    *,
+    template_duration=8e-6,
+    window_margin=5e-6,
+    working_range=None,
+    windows=None,
+):
+    """Each modality's search window, from training shots at known distances.
+
+    The arrival-time line of the training pulses (:func:`find_arrival_line`)
+    puts each modality's pulse at ``k (u + s d)``; its window covers that over
+    the working range, widened by half a template and ``window_margin`` on
+    both sides.
+
+    Parameters
+    ----------
+    waveforms : ndarray of shape (n_waveforms, n_timepoints)
+        Band-passed training waveforms.
+    distance : ndarray of shape (n_waveforms,)
+        Target distance of each waveform in mm, two or more distinct values.
+    fs : float
+        Sampling rate in Hz.
+    template_duration : float, default=8e-6
+        Length in s of the reference pulse that will search the windows.
+    window_margin : float, default=5e-6
+        Extra time in s on both sides of each window.
+    working_range : tuple (near, far) or None, default=None
+        Distances in mm to cover. ``None`` widens the training distances to
+        ``(d_min / 2, d_max + (d_max - d_min))``, shortened at the far end
+        where the OA window would reach the US echo of the nearest target.
+    windows : dict or None, default=None
+        Windows already known (``{"oa": (start, stop) or None, ...}``): kept.
+
+    Returns
+    -------
+    found : SearchWindows
+        The windows (``None`` for a modality that most training shots lack),
+        the working range and the arrival-time line.
+
+    Raises
+    ------
+    ValueError
+        If the distances are not distances in mm of these waveforms, or no
+        pulse lies where they put it.
+    """
+    windows = dict.fromkeys(ROUND_TRIPS) if windows is None else dict(windows)
+    if distance is None or np.unique(distance).size < 2:
+        raise ValueError(
+            "The search windows are found from the arrival-time geometry of "
+            "training waveforms at known distances: call fit(X, y) with y = "
+            "target distance in mm at two or more distinct distances, or pass "
+            "oa_window and us_window."
+        )
+    y = np.asarray(distance, dtype=float)
+    duration = waveforms.shape[1] / fs
+    # A pulse can only be in the record if its distance is within what
+    # sound in air travels in it: ~0.11 mm/µs one way.
+    reach_mm = _MAX_SOUND_SPEED * 1e3 * duration
+    if np.any(y <= 0) or np.any(y > reach_mm):
+        raise ValueError(
+            f"y must be target distances in mm, each > 0 and at most "
+            f"{reach_mm:.0f} mm (sound in air crosses no more in the "
+            f"{duration * 1e6:.0f} µs record); got {np.min(y):g} to "
+            f"{np.max(y):g}. Give the distances in mm."
+        )
+    length = max(1, round(template_duration * fs))
+    half = 0.5 * length / fs
+    # Envelope peaks locate pulses to well under a microsecond; the beam's
+    # delay bias moves OA and US apart by less than that.
+    tolerance = max(2.0 / fs, 1e-6)
+    u, s, support = find_arrival_line(waveforms, y, fs, tolerance)
+    speed = 1e-3 / s if s != 0 else np.inf
+    if not _MIN_SOUND_SPEED <= speed <= _MAX_SOUND_SPEED:
+        raise ValueError(
+            "The training pulses' arrival times do not follow the distances y "
+            f"as sound in air would: they imply a sound speed of {speed:.0f} m/s "
+            f"(air: {_MIN_SOUND_SPEED:.0f}–{_MAX_SOUND_SPEED:.0f} m/s). Check "
+            "that y is in mm (6–18 mm given in metres implies a speed 1000 "
+            "times too small) and that each distance belongs to its waveform."
+        )
+    internal_path = u / s
+    if working_range is not None:
+        near, far = (float(v) for v in working_range)
+    else:
+        d_min, d_max = float(np.min(y)), float(np.max(y))
+        near = 0.5 * d_min
+        # The OA window must end before the nearest target's US echo begins:
+        # u + s·far + reach < 2(u + s·near) - reach.
+        reach = (half + window_margin) * speed * 1e3  # mm
+        limit = internal_path + 2 * near - 2 * reach
+        far = max(min(d_max + (d_max - d_min), limit), d_max)
+    for modality, k in ROUND_TRIPS.items():
+        if windows.get(modality) is not None:
+            continue
+        windows[modality] = None
+        if support[modality] < max(2, 0.2 * min(len(y), 400)):
+            continue  # no such pulse in (most of) the training data
+        first = k * (u + s * near) - half - window_margin
+        last = k * (u + s * far) + half + window_margin
+        windows[modality] = (max(first, 0.0), min(last, duration))
+    if all(w is None for w in windows.values()):
+        raise ValueError(
+            "No pulse in the training waveforms lies where the distances y put "
+            "it (for either modality, at most "
+            f"{max(support.values())} of {len(y)} shots): check that y is in mm, "
+            "positive, and in the order of the waveforms, or pass oa_window "
+            "and us_window."
+        )
+    return SearchWindows(windows, (near, far), u, s, speed, internal_path)
