@@ -281,7 +281,11 @@ def test_misfit_among_three_edge_frames_cannot_be_located():
     points = corrupted("edge", (0.0, np.pi / 2, np.pi))
     with pytest.warns(CalibrationFitWarning, match="frames 4, 5, 6 the others fit"):
         TurntableCalibrator().fit(points)
-    with pytest.raises(ValueError, match="check_fit must be one of warn"):
+    with pytest.raises(
+        ValueError,
+        match=r"The 'check_fit' parameter of TurntableCalibrator must be a str "
+        r"among \{.*'warn'.*\}. Got True instead.",
+    ):
         TurntableCalibrator(check_fit=True).fit(points)
 
 

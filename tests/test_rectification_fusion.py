@@ -172,14 +172,35 @@ def test_pooled_variance_is_uniform_when_the_distances_agree():
     assert np.all(np.isfinite(weights)) and weights.max() < 10
 
 
+_TEMPERATURE = (
+    r"The 'temperature' parameter of PolynomialRectifier must be a float in the "
+    r"range \[-50, 80\] in degrees Celsius \(°C\), typically 21 °C or None. "
+)
+
+
 @pytest.mark.parametrize(
     ("params", "message"),
     [
-        ({"variance": "mad"}, "variance must be one of"),
-        ({"loss": "l1"}, "loss must be one of"),
-        ({"temperature": "warm"}, "temperature must be the air temperature in °C"),
-        ({"temperature": np.nan}, "temperature must be the air temperature in °C"),
-        ({"temperature": 20.0, "humidity": 120.0}, "humidity must be the relative"),
+        (
+            {"variance": "mad"},
+            r"The 'variance' parameter of PolynomialRectifier must be a str among "
+            r"\{.*'pooled'.*\}. Got 'mad' instead.",
+        ),
+        ({"loss": "l1"}, r"The 'loss' parameter .* Got 'l1' instead."),
+        ({"temperature": "warm"}, _TEMPERATURE + "Got 'warm' instead."),
+        ({"temperature": np.nan}, _TEMPERATURE + "Got nan instead."),
+        # Kelvin, not °C.
+        ({"temperature": 293.15}, _TEMPERATURE + "Got 293.15 instead."),
+        (
+            {"temperature": 20.0, "humidity": 120.0},
+            r"The 'humidity' parameter of PolynomialRectifier must be a float in "
+            r"the range \[0, 100\] in percent \(%\), typically 50 %. Got 120.0",
+        ),
+        (
+            {"degree": 1.5},
+            r"The 'degree' parameter of PolynomialRectifier must be an int in the "
+            r"range \[0, inf\). Got 1.5 instead.",
+        ),
     ],
 )
 def test_parameter_validation(params, message):
@@ -233,8 +254,6 @@ def test_too_few_distinct_distances_raises():
     X[2:, 1] = np.nan
     with pytest.raises(ValueError, match="column 1 has 2 distinct"):
         PolynomialRectifier().fit(X, GRID)
-    with pytest.raises(ValueError, match="degree must be a non-negative integer"):
-        PolynomialRectifier(degree=1.5).fit(X[:, :1], GRID)
 
 
 def test_feature_names_map_tof_to_distance():

@@ -1,5 +1,6 @@
 """Calibration of the beam direction and the turntable pose (paper §IV)."""
 
+from pdm2learn.calibration._base import BaseCalibrator
 from pdm2learn.calibration._beam import BeamCalibrator
 from pdm2learn.calibration._center_points import (
     amplitude_scatter,
@@ -11,6 +12,7 @@ from pdm2learn.calibration._io import load_calibration, save_calibration
 from pdm2learn.calibration._turntable import TurntableCalibrator
 
 __all__ = [
+    "BaseCalibrator",
     "BeamCalibrator",
     "CalibrationFitWarning",
     "TurntableCalibrator",

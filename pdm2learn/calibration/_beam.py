@@ -1,22 +1,28 @@
 """Beam direction ``v`` from tip scans (paper §IV-F1 and eq. 13)."""
 
+from numbers import Real
+from typing import ClassVar
+
 import numpy as np
 from scipy.optimize import least_squares
-from sklearn.base import BaseEstimator
-from sklearn.utils.validation import check_is_fitted
 
+from pdm2learn.calibration._base import BaseCalibrator
 from pdm2learn.calibration._geometry import tangent_basis, unit
 from pdm2learn.calibration._table import (
     STAGE,
-    check_positive,
     check_table,
     measurement_covariance,
     observed,
 )
+from pdm2learn.utils import Quantity
 
 __all__ = ["BeamCalibrator", "linear_beam_direction", "tip_rows"]
 
 TIP_COLUMNS = ("frame", "d", *STAGE)
+# Standard deviations of a centre point: a stage is good to ~10 µm, a depth
+# reading to ~15 µm; a value beyond 1 mm is one in µm.
+STAGE_STD = Quantity(Real, 0, 1, closed="right", unit="mm", typical=0.01)
+DEPTH_STD = Quantity(Real, 0, 1, closed="right", unit="mm", typical=0.015)
 
 
 def tip_rows(points, what="centre-point table"):
@@ -65,7 +71,7 @@ def linear_beam_direction(tips):
     return v
 
 
-class BeamCalibrator(BaseEstimator):
+class BeamCalibrator(BaseCalibrator):
     """Beam direction of the sensor from scans of a filament tip.
 
     The tip of a horizontal graphite filament is scanned in frames at several
@@ -115,29 +121,25 @@ class BeamCalibrator(BaseEstimator):
     True
     """
 
+    _parameter_constraints: ClassVar[dict] = {
+        "refine": ["boolean"],
+        "stage_std": [STAGE_STD],
+        "depth_std": [DEPTH_STD],
+    }
+
     def __init__(self, refine=True, stage_std=0.01, depth_std=0.015):
         self.refine = refine
         self.stage_std = stage_std
         self.depth_std = depth_std
 
-    def fit(self, points, y=None):
+    def _fit(self, points):
         """Estimate ``v`` from the ``tip`` rows of a centre-point table.
 
-        Parameters
-        ----------
-        points : pandas.DataFrame
-            Centre points with columns ``frame``, ``d``, ``sx``, ``sy``, ``sz``
-            (mm) and optionally ``kind`` (only ``"tip"`` rows are used) and
-            ``var_d``, ``var_sx``, ``var_sy``, ``var_sz`` (mm²).
-        y : None
-            Ignored.
-
-        Returns
-        -------
-        self : BeamCalibrator
+        ``points`` has columns ``frame``, ``d``, ``sx``, ``sy``, ``sz`` (mm)
+        and optionally ``kind`` (only ``"tip"`` rows are used) and ``var_d``,
+        ``var_sx``, ``var_sy``, ``var_sz`` (mm²).
         """
-        stage_std = check_positive("stage_std", self.stage_std)
-        depth_std = check_positive("depth_std", self.depth_std)
+        stage_std, depth_std = float(self.stage_std), float(self.depth_std)
         tips = tip_rows(points)
         v = linear_beam_direction(tips)
         self.linear_v_ = v
@@ -149,22 +151,10 @@ class BeamCalibrator(BaseEstimator):
         self.v_ = v
         return self
 
-    def transform(self, points):
-        """Points ``S + d·v`` of a table with ``d``, ``sx``, ``sy``, ``sz`` (mm).
-
-        Returns
-        -------
-        xyz : ndarray of shape (n, 3)
-            Positions in the stage frame in mm.
-        """
-        check_is_fitted(self)
+    def _transform(self, points):
+        """Points ``S + d·v`` in the stage frame, in mm."""
         table = check_table(points, ("d", *STAGE), "point table")
         return observed(table, self.v_)
-
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.input_tags.two_d_array = False
-        return tags
 
 
 def whitening(cov):

@@ -1,12 +1,18 @@
 """Beam direction, turntable axis and centre from rig scans (paper §IV, eqs. 5–12)."""
 
+from numbers import Real
+from typing import ClassVar
+
 import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
-from sklearn.base import BaseEstimator, TransformerMixin, clone
+from sklearn.base import clone
 from sklearn.utils.validation import check_is_fitted
 
+from pdm2learn.calibration._base import BaseCalibrator
 from pdm2learn.calibration._beam import (
+    DEPTH_STD,
+    STAGE_STD,
     linear_beam_direction,
     tip_rows,
     whitening,
@@ -27,12 +33,12 @@ from pdm2learn.calibration._geometry import (
 )
 from pdm2learn.calibration._table import (
     STAGE,
-    check_positive,
     check_table,
     measurement_variances,
     observed,
     point_covariance,
 )
+from pdm2learn.utils import Quantity, StrOptions
 
 __all__ = ["TurntableCalibrator"]
 
@@ -45,7 +51,7 @@ _PARALLEL = np.deg2rad(5.0)  # filament this close to the axis: θ = π ambiguit
 _MIN_AXIS_ANGLE = np.deg2rad(5.0)  # filament this close to ⟂ axis: no sense
 
 
-class TurntableCalibrator(TransformerMixin, BaseEstimator):
+class TurntableCalibrator(BaseCalibrator):
     """Beam direction ``v``, turntable axis ``n`` and centre ``X_R`` from rig scans.
 
     The steps of the paper's §IV-F, with what it leaves open made explicit:
@@ -174,6 +180,24 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
     True
     """
 
+    _parameter_constraints: ClassVar[dict] = {
+        "refine": ["boolean"],
+        # A pencil lead or a wire: a radius beyond 5 mm is one in µm.
+        "filament_radius": [
+            Quantity(Real, 0, 5, closed="both", unit="mm", typical=0.25)
+        ],
+        "center_z": [Quantity(Real, -1e3, 1e3, closed="both", unit="mm", typical=0)],
+        "axis_prior": ["array-like"],
+        "stage_std": [STAGE_STD],
+        "depth_std": [DEPTH_STD],
+        # A turntable reads to ~0.05°: beyond 0.1 rad (5.7°) it is in degrees.
+        "theta_std": [
+            Quantity(Real, 0, 0.1, closed="right", unit="rad", typical=THETA_STD)
+        ],
+        "check_fit": [StrOptions(set(CHECK_FIT))],
+    }
+    _transform_columns: ClassVar[tuple] = ("d", *STAGE, "theta")
+
     def __init__(
         self,
         refine=True,
@@ -194,43 +218,25 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
         self.theta_std = theta_std
         self.check_fit = check_fit
 
-    def fit(self, points, y=None):
+    def _fit(self, points):
         """Calibrate ``v``, ``n`` and ``X_R`` from a centre-point table.
 
-        Parameters
-        ----------
-        points : pandas.DataFrame
-            One row per centre point: ``frame`` (int), ``kind`` (``"tip"`` or
-            ``"edge"``), ``theta`` (turntable reading, rad), ``d`` (depth, mm),
-            ``sx``, ``sy``, ``sz`` (stage position, mm) and optionally
-            ``var_d``, ``var_sx``, ``var_sy``, ``var_sz`` (mm²) and
-            ``var_theta`` (rad²). Needs tip frames at two or more depths and
-            two or more edge frames at different turntable angles, each with
-            two or more centre points.
-        y : None
-            Ignored.
-
-        Returns
-        -------
-        self : TurntableCalibrator
+        One row per centre point: ``frame`` (int), ``kind`` (``"tip"`` or
+        ``"edge"``), ``theta`` (turntable reading, rad), ``d`` (depth, mm),
+        ``sx``, ``sy``, ``sz`` (stage position, mm) and optionally ``var_d``,
+        ``var_sx``, ``var_sy``, ``var_sz`` (mm²) and ``var_theta`` (rad²).
+        Needs tip frames at two or more depths and two or more edge frames at
+        different turntable angles, each with two or more centre points.
         """
-        radius = check_positive("filament_radius", self.filament_radius, True)
+        radius = float(self.filament_radius)
         stds = [
-            check_positive(name, getattr(self, name))
-            for name in ("stage_std", "depth_std", "theta_std")
+            float(getattr(self, n)) for n in ("stage_std", "depth_std", "theta_std")
         ]
-        if not isinstance(self.check_fit, str) or self.check_fit not in CHECK_FIT:
-            raise ValueError(
-                f"check_fit must be one of {', '.join(CHECK_FIT)}, got "
-                f"{self.check_fit!r}."
-            )
         prior = np.asarray(self.axis_prior, dtype=float)
         if prior.shape != (3,) or not np.linalg.norm(prior) > 0:
             raise ValueError("axis_prior must be a non-zero 3-vector.")
         prior = unit(prior)
         center_z = float(self.center_z)
-        if not np.isfinite(center_z):
-            raise ValueError(f"center_z must be a finite height in mm, got {center_z}.")
         if "kind" not in getattr(points, "columns", ()):
             raise ValueError(
                 "The centre-point table needs a 'kind' column ('tip' or 'edge') "
@@ -283,53 +289,19 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
             return None
         return fit.chi2_, fit.dof_
 
-    def transform(self, points):
+    def _transform(self, points):
         """Points in the turntable (object) frame.
 
         ``X = S + d v`` is rotated back by the turntable reading and expressed
         in the object frame: origin ``center_``, ``z`` along ``n_``, ``x`` the
         stage ``X`` axis made perpendicular to ``n_``. Rows with a missing
         value give ``NaN``.
-
-        Parameters
-        ----------
-        points : pandas.DataFrame
-            Columns ``d``, ``sx``, ``sy``, ``sz`` (mm) and ``theta`` (rad).
-
-        Returns
-        -------
-        xyz : pandas.DataFrame
-            Columns ``x``, ``y``, ``z`` in mm, with the index of ``points``.
         """
-        check_is_fitted(self)
-        return pd.DataFrame(
-            self._object_points(points), index=points.index, columns=["x", "y", "z"]
-        )
-
-    def _object_points(self, points):
-        columns = ("d", *STAGE, "theta")
-        if not isinstance(points, pd.DataFrame) or any(
-            c not in points.columns for c in columns
-        ):
-            raise ValueError(
-                "transform needs a pandas DataFrame with columns d, sx, sy, sz "
-                "(mm) and theta (rad)."
-            )
         stage = points[list(STAGE)].to_numpy(float)
         world = stage + points["d"].to_numpy(float)[:, None] * self.v_
         back = rotation(self.n_, -points["theta"].to_numpy(float))
         local = np.einsum("nij,nj->ni", back, world - self.center_)
         return local @ object_basis(self.n_)
-
-    def get_feature_names_out(self, input_features=None):
-        """Output column names: ``x``, ``y``, ``z``."""
-        check_is_fitted(self)
-        return np.asarray(["x", "y", "z"], dtype=object)
-
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.input_tags.two_d_array = False
-        return tags
 
     def axis_std(self, height):
         """Standard deviation of the calibrated axis position at a stage height.

@@ -1,5 +1,6 @@
 """Object reconstruction from calibrated ranging (paper §V-D/E)."""
 
+from pdm2learn.reconstruction._base import BaseReconstructor
 from pdm2learn.reconstruction._reconstructor import (
     Reconstructor,
     contour_error,
@@ -7,4 +8,10 @@ from pdm2learn.reconstruction._reconstructor import (
     register_contour,
 )
 
-__all__ = ["Reconstructor", "contour_error", "contour_scorer", "register_contour"]
+__all__ = [
+    "BaseReconstructor",
+    "Reconstructor",
+    "contour_error",
+    "contour_scorer",
+    "register_contour",
+]

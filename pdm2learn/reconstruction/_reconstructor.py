@@ -1,20 +1,19 @@
 """Calibrated points, contours and exports from ranged shots (paper §V-D/E)."""
 
-from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
-from sklearn.base import BaseEstimator
 from sklearn.exceptions import NotFittedError
 from sklearn.utils.validation import check_is_fitted
 
+from pdm2learn.reconstruction._base import SHOT_POSE, BaseReconstructor
+from pdm2learn.utils import HasMethods
+
 __all__ = ["Reconstructor", "contour_error", "contour_scorer", "register_contour"]
 
-_POSE = ("sx", "sy", "sz", "theta")
-
-
-class Reconstructor(BaseEstimator):
+class Reconstructor(BaseReconstructor):
     """Turn ranged shots into object-frame points, per modality.
 
     Each shot's distance per modality, stage position and turntable reading
@@ -44,32 +43,23 @@ class Reconstructor(BaseEstimator):
         Modalities present in the data given to ``fit``.
     """
 
+    _parameter_constraints: ClassVar[dict] = {
+        "calibrator": [HasMethods(["transform"]), None],
+        "modalities": ["array-like"],
+    }
+
     def __init__(self, calibrator=None, modalities=("oa", "us")):
         self.calibrator = calibrator
         self.modalities = modalities
 
-    def fit(self, X, y=None):
-        """Check the calibrator and the shot table's columns.
-
-        Parameters
-        ----------
-        X : pandas.DataFrame
-            Shots with ``sx``, ``sy``, ``sz`` (mm), ``theta`` (rad), ``d_<m>``
-            (mm) per modality and optionally ``slice`` (scan-slice id).
-        y : None
-            Ignored.
-
-        Returns
-        -------
-        self : Reconstructor
-        """
+    def _fit(self, X):
+        """Check the calibrator and the shot table's distance columns."""
         if self.calibrator is None:
             raise ValueError(
                 "Reconstructor needs a fitted calibrator: "
                 "Reconstructor(calibrator=TurntableCalibrator().fit(points))."
             )
         check_is_fitted(self.calibrator)
-        self._check(X)
         self.modalities_ = [m for m in self.modalities if f"d_{m}" in X.columns]
         if not self.modalities_:
             raise ValueError(
@@ -78,30 +68,12 @@ class Reconstructor(BaseEstimator):
             )
         return self
 
-    @staticmethod
-    def _check(X):
-        if not isinstance(X, pd.DataFrame) or any(c not in X.columns for c in _POSE):
-            raise ValueError(
-                "Expected a pandas DataFrame of shots with columns sx, sy, sz (mm), "
-                "theta (rad) and d_oa / d_us (mm)."
-            )
-
-    def transform(self, X):
-        """Object-frame points of every shot and responding modality.
-
-        Returns
-        -------
-        points : pandas.DataFrame
-            Columns ``shot`` (row label in ``X``), ``modality``, ``slice``,
-            ``x``, ``y``, ``z`` (mm).
-        """
-        check_is_fitted(self)
-        self._check(X)
+    def _transform(self, X):
         parts = []
         for m in self.modalities_:
             distance = X[f"d_{m}"].to_numpy(float)
             keep = np.isfinite(distance)
-            shots = X.loc[keep, list(_POSE)].assign(d=distance[keep])
+            shots = X.loc[keep, list(SHOT_POSE)].assign(d=distance[keep])
             xyz = self.calibrator.transform(shots)
             part = xyz.assign(
                 shot=shots.index,
@@ -110,61 +82,6 @@ class Reconstructor(BaseEstimator):
             )
             parts.append(part[["shot", "modality", "slice", "x", "y", "z"]])
         return pd.concat(parts, ignore_index=True)
-
-    def contours(self, points):
-        """Points ordered into contours, one per modality and scan slice.
-
-        Within a slice the points are ordered by their polar angle about the
-        turntable axis (the order in which a turntable scan meets them).
-
-        Returns
-        -------
-        contours : dict
-            ``{(modality, slice): ndarray (n, 3)}`` in mm.
-        """
-        out = {}
-        for key, group in points.groupby(["modality", "slice"], sort=True):
-            xyz = group[["x", "y", "z"]].to_numpy(float)
-            order = np.argsort(np.arctan2(xyz[:, 1], xyz[:, 0]))
-            out[key] = xyz[order]
-        return out
-
-    def export(self, points, path):
-        """Write points to ``.ply`` (ASCII, with a modality property) or ``.csv``."""
-        path = Path(path)
-        if path.suffix.lower() == ".csv":
-            points.to_csv(path, index=False)
-        elif path.suffix.lower() == ".ply":
-            codes = {m: i for i, m in enumerate(sorted(points["modality"].unique()))}
-            header = [
-                "ply",
-                "format ascii 1.0",
-                "comment units mm; modality "
-                + " ".join(f"{i}={m}" for m, i in codes.items()),
-                f"element vertex {len(points)}",
-                "property float x",
-                "property float y",
-                "property float z",
-                "property uchar modality",
-                "end_header",
-            ]
-            body = [
-                f"{x:.5f} {y:.5f} {z:.5f} {codes[m]}"
-                for x, y, z, m in points[["x", "y", "z", "modality"]].itertuples(
-                    index=False
-                )
-            ]
-            path.write_text("\n".join(header + body) + "\n")
-        else:
-            raise ValueError(
-                f"Unknown export format {path.suffix!r}: use .ply or .csv."
-            )
-        return path
-
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.input_tags.two_d_array = False
-        return tags
 
     def __sklearn_clone__(self):
         cloned = super().__sklearn_clone__()

@@ -1,10 +1,13 @@
 """What every rectifier shares: inputs, weights, robustness, temperature, names."""
 
-import numbers
 import warnings
+from abc import ABCMeta, abstractmethod
+from numbers import Real
+from typing import ClassVar
 
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
+from sklearn.utils._param_validation import validate_parameter_constraints
 from sklearn.utils.validation import (
     _check_sample_weight,
     check_is_fitted,
@@ -19,6 +22,7 @@ from pdm2learn._validation import (
 from pdm2learn.acoustics import sound_speed
 from pdm2learn.rectification._robust import LOSSES, fit_robustly
 from pdm2learn.rectification._variance import VARIANCE_METHODS, measurement_weights
+from pdm2learn.utils import Quantity, StrOptions
 
 __all__ = ["BaseRectifier"]
 
@@ -28,7 +32,7 @@ def _distance_name(name):
     return "d_" + str(name).removeprefix("tof_")
 
 
-class BaseRectifier(TransformerMixin, BaseEstimator):
+class BaseRectifier(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
     """Base class of the rectifiers: one map per modality from ToF to distance.
 
     A subclass supplies the map; this class does the rest, the same way for
@@ -56,15 +60,16 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
       order, so the names are the same whether or not ``fit`` saw a frame.
 
     A subclass defines ``__init__`` with its own parameters plus ``variance``,
-    ``loss``, ``temperature`` and ``humidity`` (stored verbatim), and
-    implements ``_fit_column(t, d, weight, previous)``: the weighted
-    least-squares fit of one modality, returning a callable that maps finite
-    ToFs in s (1-D array) to distances in mm. ``previous`` is ``None``, or
-    during a robust fit the map of the previous reweighting step: a map that
-    tunes itself to the data (a smoothing parameter, say) keeps that tuning
-    from it, so that the reweighting converges. Optionally ``_check_params()``
-    validates the subclass's own parameters and ``_check_column(column, t,
-    d)`` raises a ``ValueError`` if a modality has too few readings.
+    ``loss``, ``temperature`` and ``humidity`` (stored verbatim), declares
+    its own in ``_parameter_constraints`` (extending this class's; ``fit``
+    validates them all) and implements ``_fit_column(t, d, weight,
+    previous)``: the weighted least-squares fit of one modality, returning a
+    callable that maps finite ToFs in s (1-D array) to distances in mm.
+    ``previous`` is ``None``, or during a robust fit the map of the previous
+    reweighting step: a map that tunes itself to the data (a smoothing
+    parameter, say) keeps that tuning from it, so that the reweighting
+    converges. Optionally ``_check_column(column, t, d)`` raises a
+    ``ValueError`` if a modality has too few readings.
 
     Attributes
     ----------
@@ -86,6 +91,17 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
         Input column names, when the input had them.
     """
 
+    _parameter_constraints: ClassVar[dict] = {
+        "variance": [StrOptions(set(VARIANCE_METHODS))],
+        "loss": [StrOptions(set(LOSSES))],
+        # Kelvin or Fahrenheit by mistake lie beyond the range.
+        "temperature": [
+            Quantity(Real, -50, 80, closed="both", unit="°C", typical=21),
+            None,
+        ],
+        "humidity": [Quantity(Real, 0, 100, closed="both", unit="%", typical=50)],
+    }
+
     def fit(self, X, y, sample_weight=None):
         """Fit one map per column of times of flight.
 
@@ -102,9 +118,8 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
         -------
         self : object
         """
+        self._validate_params()
         X, y = validate_data(self, X, y, ensure_all_finite="allow-nan", y_numeric=True)
-        self._check_base_params()
-        self._check_params()
         if sample_weight is not None:
             sample_weight = _check_sample_weight(sample_weight, X)
         self.fit_temperature_ = self._temperature()
@@ -185,46 +200,29 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
         names = modality_feature_names_in(self, input_features, "tof")
         return np.asarray([_distance_name(n) for n in names], dtype=object)
 
-    def _check_params(self):
-        """Validate the subclass's own parameters (none here)."""
+    @abstractmethod
+    def _fit_column(self, t, d, weight, previous):
+        """The map of one column: a callable from finite ToFs (s) to mm."""
 
     def _check_column(self, column, t, d):
         """Raise a ``ValueError`` if one column's readings cannot be fitted."""
 
-    def _check_base_params(self):
-        if self.variance not in VARIANCE_METHODS:
-            raise ValueError(
-                f"variance must be one of {VARIANCE_METHODS}, got {self.variance!r}."
-            )
-        if self.loss not in LOSSES:
-            raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}.")
-
     def _temperature(self):
-        """``temperature`` as a float in °C, or ``None``; checks ``humidity``."""
-        if self.temperature is None:
-            return None
-        if (
-            isinstance(self.temperature, bool)
-            or not isinstance(self.temperature, numbers.Real)
-            or not np.isfinite(self.temperature)
-        ):
-            raise ValueError(
-                "temperature must be the air temperature in °C of the shots (a "
-                f"finite number) or None, got {self.temperature!r}."
-            )
-        self._check_humidity()
-        return float(self.temperature)
+        """``temperature`` as a float in °C, or ``None``.
 
-    def _check_humidity(self):
-        if (
-            isinstance(self.humidity, bool)
-            or not isinstance(self.humidity, numbers.Real)
-            or not 0 <= self.humidity <= 100
-        ):
-            raise ValueError(
-                "humidity must be the relative humidity in percent, between 0 and "
-                f"100, got {self.humidity!r}."
-            )
+        Checked here as well as in ``fit``: it is set between ``fit`` and
+        ``transform`` when the air changes.
+        """
+        self._check_air()
+        return None if self.temperature is None else float(self.temperature)
+
+    def _check_air(self):
+        names = ("temperature", "humidity")
+        validate_parameter_constraints(
+            {n: BaseRectifier._parameter_constraints[n] for n in names},
+            {n: getattr(self, n) for n in names},
+            caller_name=type(self).__name__,
+        )
 
     def _sound_speed(self):
         """Sound speed in m/s at ``temperature`` and ``humidity``, or ``None``."""
@@ -245,7 +243,7 @@ class BaseRectifier(TransformerMixin, BaseEstimator):
                     f"°C, or one per shot ({n_samples}), got shape "
                     f"{temperature.shape}."
                 )
-            self._check_humidity()
+            self._check_air()
             now = sound_speed(temperature, self.humidity)
         if now is None and self.fit_sound_speed_ is None:
             return 1.0

@@ -1,11 +1,13 @@
 """Polynomial rectification of ToFs into distances (paper §III-B, eqs. 3–4)."""
 
-from typing import NamedTuple
+from numbers import Integral
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 from sklearn.utils.validation import check_is_fitted
 
 from pdm2learn.rectification._base import BaseRectifier
+from pdm2learn.utils import Interval
 
 __all__ = ["PolynomialRectifier"]
 
@@ -79,6 +81,11 @@ class PolynomialRectifier(BaseRectifier):
     array([[9.125]])
     """
 
+    _parameter_constraints: ClassVar[dict] = {
+        **BaseRectifier._parameter_constraints,
+        "degree": [Interval(Integral, 0, None, closed="left")],
+    }
+
     def __init__(
         self,
         degree=2,
@@ -92,16 +99,6 @@ class PolynomialRectifier(BaseRectifier):
         self.loss = loss
         self.temperature = temperature
         self.humidity = humidity
-
-    def _check_params(self):
-        if (
-            isinstance(self.degree, bool)
-            or int(self.degree) != self.degree
-            or self.degree < 0
-        ):
-            raise ValueError(
-                f"degree must be a non-negative integer, got {self.degree!r}."
-            )
 
     def _check_column(self, column, t, d):
         n_terms = int(self.degree) + 1
