@@ -1,6 +1,6 @@
 """Input checks shared by the stages, with messages that say how to fix the input."""
 
-import numbers
+from numbers import Real
 
 import numpy as np
 from sklearn.utils import check_array, get_tags
@@ -11,9 +11,11 @@ from sklearn.utils.validation import (
     _get_feature_names,
 )
 
+from pdm2learn.utils import Quantity
+
 __all__ = [
     "MODALITIES",
-    "check_fs",
+    "SAMPLE_RATE",
     "check_magnitude",
     "modality_columns",
     "modality_feature_names_in",
@@ -25,17 +27,9 @@ __all__ = [
 # take their columns by position in this order, and name them after it.
 MODALITIES = ("oa", "us")
 
-
-def check_fs(fs):
-    """Return ``fs`` as a float, or raise if it is not a positive sample rate."""
-    if (
-        isinstance(fs, bool)
-        or not isinstance(fs, numbers.Real)
-        or not np.isfinite(fs)
-        or fs <= 0
-    ):
-        raise ValueError(f"fs must be a positive sample rate in Hz, got {fs!r}.")
-    return float(fs)
+# The constraint of every ``fs`` parameter: a rate in kHz or MHz by mistake
+# lies below the range.
+SAMPLE_RATE = Quantity(Real, 1e3, 1e11, closed="both", unit="Hz", typical=10e6)
 
 
 def squeeze_channel(X):

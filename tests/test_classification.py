@@ -134,9 +134,17 @@ def test_sfa_parameter_errors():
         SFA(window_size=5).fit(X)
     with pytest.raises(ValueError, match="longer than the 10-sample series"):
         SFA(window_size=11, word_length=2).fit(X)
-    with pytest.raises(ValueError, match=r"window_size must be an int \(samples\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"The 'window_size' parameter of SFA must be an int in the range "
+        r"\[2, inf\) or a float in the range \(0.0, 1.0\]. Got 1.5 instead.",
+    ):
         SFA(window_size=1.5).fit(X)
-    with pytest.raises(ValueError, match="alphabet_size must be an integer >= 2"):
+    with pytest.raises(
+        ValueError,
+        match=r"The 'alphabet_size' parameter of SFA must be an int in the range "
+        r"\[2, inf\). Got 1 instead.",
+    ):
         SFA(window_size=5, word_length=2, alphabet_size=1).fit(X)
 
 
@@ -383,10 +391,24 @@ def test_ensemble_parameter_errors():
     with pytest.raises(ValueError, match="min_window=20 must be between 2 and the "
                        "longest window, 12 samples"):  # fmt: skip
         BOSSEnsemble(min_window=20).fit(X, y)
-    with pytest.raises(ValueError, match=r"threshold must be in \(0, 1\]"):
+    with pytest.raises(
+        ValueError,
+        match=r"The 'threshold' parameter of BOSSEnsemble must be a float in the "
+        r"range \(0.0, 1.0\]. Got 1.5 instead.",
+    ):
         BOSSEnsemble(threshold=1.5).fit(X, y)
-    with pytest.raises(ValueError, match="window_step must be an int >= 1"):
+    with pytest.raises(
+        ValueError,
+        match=r"The 'window_step' parameter of BOSSEnsemble must be an int in the "
+        r"range \[1, inf\) or None. Got 0 instead.",
+    ):
         BOSSEnsemble(window_step=0).fit(X, y)
+    with pytest.raises(
+        ValueError,
+        match=r"The 'max_window' parameter of BOSSEnsemble must be an int in the "
+        r"range \[2, inf\) or a float in the range \(0.0, 1.0\]. Got 'all'",
+    ):
+        BOSSEnsemble(max_window="all").fit(X, y)
 
 
 def test_breakpoints_skip_duplicates_like_schaefer():

@@ -1,11 +1,18 @@
 """Bag of SFA Symbols (BOSS): one histogram of words per series (Schäfer 2015)."""
 
+from typing import ClassVar
+
 import numpy as np
 from scipy import sparse
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted
 
-from pdm2learn.classification._sfa import SFA, check_series, word_strings
+from pdm2learn.classification._sfa import (
+    SFA,
+    WORD_CONSTRAINTS,
+    check_series,
+    word_strings,
+)
 
 __all__ = ["BOSS", "boss_distance"]
 
@@ -344,6 +351,12 @@ class BOSS(TransformerMixin, BaseEstimator):
     ((4, 4), array([ True,  True,  True,  True]))
     """
 
+    _parameter_constraints: ClassVar[dict] = {
+        **WORD_CONSTRAINTS,
+        "numerosity_reduction": ["boolean"],
+        "sparse": ["boolean"],
+    }
+
     def __init__(
         self,
         window_size=10,
@@ -392,6 +405,7 @@ class BOSS(TransformerMixin, BaseEstimator):
         return self._output(self._fit(X))
 
     def _fit(self, X):
+        self._validate_params()
         X = check_series(self, X, reset=True)
         self.sfa_ = SFA(
             window_size=self.window_size,

@@ -1,5 +1,7 @@
 """1-nearest-neighbour classification of BOSS histograms (one parameter set)."""
 
+from typing import ClassVar
+
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils import check_random_state
@@ -16,6 +18,7 @@ from pdm2learn.classification._boss import (
 )
 from pdm2learn.classification._leave_one_out import leave_one_out_accuracy
 from pdm2learn.classification._sfa import (
+    WORD_CONSTRAINTS,
     check_series,
     n_coefficients,
     select_values,
@@ -84,6 +87,11 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
     array([0, 1])
     """
 
+    _parameter_constraints: ClassVar[dict] = {
+        **WORD_CONSTRAINTS,
+        "random_state": ["random_state"],
+    }
+
     def __init__(
         self,
         window_size=10,
@@ -112,6 +120,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
         -------
         self : BOSSClassifier
         """
+        self._validate_params()
         X, self.y_index_ = check_targets(self, X, y)
         self.boss_ = BOSS(
             window_size=self.window_size,

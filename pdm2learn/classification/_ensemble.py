@@ -1,6 +1,7 @@
 """The BOSS ensemble (Schäfer 2015): many BOSS 1-NN members, majority vote."""
 
 import numbers
+from typing import ClassVar
 
 import numpy as np
 from joblib import effective_n_jobs
@@ -25,6 +26,7 @@ from pdm2learn.classification._sfa import (
     value_codes,
     window_coefficients,
 )
+from pdm2learn.utils import Interval
 
 __all__ = ["BOSSEnsemble"]
 
@@ -249,6 +251,23 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
     array(['slow', 'fast'], dtype='<U4')
     """
 
+    _parameter_constraints: ClassVar[dict] = {
+        "threshold": [Interval(numbers.Real, 0, 1, closed="right")],
+        "max_ensemble_size": [Interval(numbers.Integral, 1, None, closed="left"), None],
+        "min_window": [Interval(numbers.Integral, 2, None, closed="left")],
+        # Samples, or a fraction of the series length.
+        "max_window": [
+            Interval(numbers.Integral, 2, None, closed="left"),
+            Interval(numbers.Real, 0, 1, closed="right"),
+        ],
+        "window_step": [Interval(numbers.Integral, 1, None, closed="left"), None],
+        "word_lengths": ["array-like"],
+        "alphabet_size": [Interval(numbers.Integral, 2, None, closed="left")],
+        "norm_options": ["array-like"],
+        "random_state": ["random_state"],
+        "n_jobs": [numbers.Integral, None],
+    }
+
     def __init__(
         self,
         threshold=0.92,
@@ -274,15 +293,11 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         self.n_jobs = n_jobs
 
     def _window_grid(self, n_timepoints):
+        # Parameters have passed _parameter_constraints.
         if isinstance(self.max_window, numbers.Integral):
             longest = int(self.max_window)
-        elif isinstance(self.max_window, numbers.Real) and 0 < self.max_window <= 1:
-            longest = int(self.max_window * n_timepoints)
         else:
-            raise ValueError(
-                "max_window must be an int (samples) or a float in (0, 1] "
-                f"(fraction of the series length), got {self.max_window!r}."
-            )
+            longest = int(self.max_window * n_timepoints)
         longest = min(longest, n_timepoints)
         if not 2 <= self.min_window <= longest:
             raise ValueError(
@@ -293,24 +308,9 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         step = self.window_step
         if step is None:
             step = max(1, int((longest - self.min_window) / (n_timepoints / 4)))
-        elif (
-            isinstance(step, bool)
-            or not isinstance(step, numbers.Integral)
-            or (step < 1)
-        ):
-            raise ValueError(f"window_step must be an int >= 1, got {step!r}.")
         return np.arange(self.min_window, longest + 1, step)
 
     def _check_params(self, windows):
-        if not 0 < self.threshold <= 1:
-            raise ValueError(f"threshold must be in (0, 1], got {self.threshold!r}.")
-        size = self.max_ensemble_size
-        if size is not None and (
-            isinstance(size, bool) or not isinstance(size, numbers.Integral) or size < 1
-        ):
-            raise ValueError(
-                f"max_ensemble_size must be an int >= 1 or None, got {size!r}."
-            )
         if len(self.word_lengths) == 0 or len(self.norm_options) == 0:
             raise ValueError(
                 "word_lengths and norm_options must each list at least one value."
@@ -335,6 +335,7 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         -------
         self : BOSSEnsemble
         """
+        self._validate_params()
         X, y_index = check_targets(self, X, y)
         n_series, n_timepoints = X.shape
         self.windows_ = self._window_grid(n_timepoints)

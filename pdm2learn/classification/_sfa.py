@@ -1,12 +1,14 @@
 """Symbolic Fourier Approximation (SFA) of sliding windows (Schäfer 2015)."""
 
 import numbers
+from typing import ClassVar
 
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from pdm2learn._validation import check_magnitude, squeeze_channel
+from pdm2learn.utils import Interval
 
 __all__ = ["SFA"]
 
@@ -29,17 +31,28 @@ def check_series(estimator, X, reset):
     return X
 
 
+# The word parameters of SFA, BOSS and BOSSClassifier.
+WORD_CONSTRAINTS = {
+    # Samples, or a fraction of the series length.
+    "window_size": [
+        Interval(numbers.Integral, 2, None, closed="left"),
+        Interval(numbers.Real, 0, 1, closed="right"),
+    ],
+    "word_length": [Interval(numbers.Integral, 1, None, closed="left")],
+    "alphabet_size": [Interval(numbers.Integral, 2, None, closed="left")],
+    "norm_mean": ["boolean"],
+}
+
+
 def resolve_window(window_size, n_timepoints):
-    """Window length in samples from an int (samples) or a float (fraction)."""
-    if isinstance(window_size, numbers.Integral) and not isinstance(window_size, bool):
+    """Window length in samples from an int (samples) or a float (fraction).
+
+    ``window_size`` has passed ``WORD_CONSTRAINTS``.
+    """
+    if isinstance(window_size, numbers.Integral):
         window = int(window_size)
-    elif isinstance(window_size, numbers.Real) and 0 < window_size <= 1:
-        window = max(2, round(window_size * n_timepoints))
     else:
-        raise ValueError(
-            "window_size must be an int (samples) or a float in (0, 1] (fraction "
-            f"of the series length), got {window_size!r}."
-        )
+        window = max(2, round(window_size * n_timepoints))
     if window < 2:
         raise ValueError(f"window_size must be at least 2 samples, got {window}.")
     if window > n_timepoints:
@@ -336,6 +349,8 @@ class SFA(TransformerMixin, BaseEstimator):
     (2, 33)
     """
 
+    _parameter_constraints: ClassVar[dict] = WORD_CONSTRAINTS
+
     def __init__(self, window_size=10, word_length=8, alphabet_size=4, norm_mean=True):
         self.window_size = window_size
         self.word_length = word_length
@@ -356,6 +371,7 @@ class SFA(TransformerMixin, BaseEstimator):
         -------
         self : SFA
         """
+        self._validate_params()
         X = check_series(self, X, reset=True)
         self.window_size_ = resolve_window(self.window_size, X.shape[1])
         check_word(self.word_length, self.alphabet_size, self.window_size_,

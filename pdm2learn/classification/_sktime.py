@@ -4,7 +4,10 @@ from typing import ClassVar
 
 import numpy as np
 from sklearn.base import clone
+from sklearn.utils._param_validation import validate_parameter_constraints
 from sktime.classification.base import BaseClassifier
+
+from pdm2learn.utils import HasMethods
 
 __all__ = ["SktimeClassifier"]
 
@@ -49,11 +52,21 @@ class SktimeClassifier(BaseClassifier):
         "capability:missing_values": False,
     }
 
+    _parameter_constraints: ClassVar[dict] = {
+        "estimator": [HasMethods(["fit", "predict"])],
+    }
+
     def __init__(self, estimator):
         self.estimator = estimator
         super().__init__()
 
     def _fit(self, X, y):
+        # sktime's base class has no scikit-learn parameter validation.
+        validate_parameter_constraints(
+            self._parameter_constraints,
+            self.get_params(deep=False),
+            caller_name=type(self).__name__,
+        )
         self.estimator_ = clone(self.estimator).fit(X[:, 0, :], y)
         return self
 

@@ -1,5 +1,7 @@
 """Inverse-variance fusion of the per-modality distances into one reading."""
 
+from typing import ClassVar
+
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
@@ -45,6 +47,8 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
     array([10.1,  9. ,  nan])
     """
 
+    _parameter_constraints: ClassVar[dict] = {"variances": ["array-like", None]}
+
     def __init__(self, variances=None):
         self.variances = variances
 
@@ -62,6 +66,7 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
         -------
         self : ModalityFusion
         """
+        self._validate_params()
         X, y = validate_data(self, X, y, ensure_all_finite="allow-nan", y_numeric=True)
         if self.variances is not None:
             variances = np.asarray(self.variances, dtype=float)

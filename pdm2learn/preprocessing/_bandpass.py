@@ -1,11 +1,15 @@
 """Zero-phase band-pass filtering of waveforms."""
 
+from numbers import Integral, Real
+from typing import ClassVar
+
 import numpy as np
 from scipy import signal
 from sklearn.base import BaseEstimator, OneToOneFeatureMixin, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from pdm2learn._validation import check_fs, squeeze_channel, validate_for_transform
+from pdm2learn._validation import SAMPLE_RATE, squeeze_channel, validate_for_transform
+from pdm2learn.utils import Interval, Quantity
 
 __all__ = ["BandPassFilter"]
 
@@ -49,6 +53,14 @@ class BandPassFilter(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
     (3, 1000)
     """
 
+    # Corners in MHz or kHz by mistake lie below the range.
+    _parameter_constraints: ClassVar[dict] = {
+        "fs": [SAMPLE_RATE],
+        "low": [Quantity(Real, 1, None, closed="left", unit="Hz", typical=300e3)],
+        "high": [Quantity(Real, 1, None, closed="left", unit="Hz", typical=1.2e6)],
+        "order": [Interval(Integral, 1, None, closed="left")],
+    }
+
     def __init__(self, fs=10e6, low=300e3, high=1.2e6, order=4):
         self.fs = fs
         self.low = low
@@ -69,15 +81,14 @@ class BandPassFilter(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         -------
         self : BandPassFilter
         """
+        self._validate_params()
         validate_data(self, squeeze_channel(X), dtype=[np.float64, np.float32])
-        fs = check_fs(self.fs)
+        fs = float(self.fs)
         if not 0 < self.low < self.high < fs / 2:
             raise ValueError(
                 f"Need 0 < low < high < fs/2, got low={self.low!r} Hz, "
                 f"high={self.high!r} Hz, fs/2={fs / 2:g} Hz."
             )
-        if int(self.order) != self.order or self.order < 1:
-            raise ValueError(f"order must be a positive integer, got {self.order!r}.")
         self.sos_ = signal.butter(
             int(self.order),
             [self.low, self.high],

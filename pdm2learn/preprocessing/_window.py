@@ -1,10 +1,14 @@
 """Cutting each waveform to a time window (the segment a classifier reads)."""
 
+from numbers import Real
+from typing import ClassVar
+
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from pdm2learn._validation import check_fs, squeeze_channel, validate_for_transform
+from pdm2learn._validation import SAMPLE_RATE, squeeze_channel, validate_for_transform
+from pdm2learn.utils import Quantity
 
 __all__ = ["TimeWindow"]
 
@@ -38,6 +42,13 @@ class TimeWindow(TransformerMixin, BaseEstimator):
     (2, 3)
     """
 
+    # Times in µs by mistake lie beyond the range.
+    _parameter_constraints: ClassVar[dict] = {
+        "fs": [SAMPLE_RATE],
+        "start": [Quantity(Real, 0, 1e-2, closed="both", unit="s", typical=50e-6)],
+        "stop": [Quantity(Real, 0, 1e-2, closed="both", unit="s", typical=180e-6)],
+    }
+
     def __init__(self, fs=10e6, start=50e-6, stop=180e-6):
         self.fs = fs
         self.start = start
@@ -56,7 +67,8 @@ class TimeWindow(TransformerMixin, BaseEstimator):
         -------
         self : TimeWindow
         """
-        fs = check_fs(self.fs)
+        self._validate_params()
+        fs = float(self.fs)
         X = squeeze_channel(X)
         X = validate_data(self, X, dtype=[np.float64, np.float32])
         start, stop = (round(float(t) * fs) for t in (self.start, self.stop))

@@ -1,7 +1,6 @@
 """The contract of a time-of-flight estimator, and what every one shares."""
 
 from abc import ABCMeta, abstractmethod
-from numbers import Real
 from typing import ClassVar
 
 import numpy as np
@@ -10,11 +9,11 @@ from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from pdm2learn._validation import (
+    SAMPLE_RATE,
     check_magnitude,
     squeeze_channel,
     validate_for_transform,
 )
-from pdm2learn.utils import Quantity
 
 __all__ = ["TOF_COLUMNS", "BaseToFEstimator", "us_search_window"]
 
@@ -94,7 +93,7 @@ class BaseToFEstimator(TransformerMixin, BaseEstimator, metaclass=ABCMeta):
     """
 
     _parameter_constraints: ClassVar[dict] = {
-        "fs": [Quantity(Real, 1e3, 1e11, closed="both", unit="Hz", typical=10e6)],
+        "fs": [SAMPLE_RATE],
     }
 
     def fit(self, X, y=None):
