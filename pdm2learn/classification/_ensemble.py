@@ -26,7 +26,7 @@ from pdm2learn.classification._sfa import (
     value_codes,
     window_coefficients,
 )
-from pdm2learn.utils import Interval
+from pdm2learn.utils import Interval, RealNotInt
 
 __all__ = ["BOSSEnsemble"]
 
@@ -258,7 +258,7 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         # Samples, or a fraction of the series length.
         "max_window": [
             Interval(numbers.Integral, 2, None, closed="left"),
-            Interval(numbers.Real, 0, 1, closed="right"),
+            Interval(RealNotInt, 0, 1, closed="right"),
         ],
         "window_step": [Interval(numbers.Integral, 1, None, closed="left"), None],
         "word_lengths": ["array-like"],

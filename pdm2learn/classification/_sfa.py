@@ -8,7 +8,7 @@ from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from pdm2learn._validation import check_magnitude, squeeze_channel
-from pdm2learn.utils import Interval
+from pdm2learn.utils import Interval, RealNotInt
 
 __all__ = ["SFA"]
 
@@ -36,7 +36,7 @@ WORD_CONSTRAINTS = {
     # Samples, or a fraction of the series length.
     "window_size": [
         Interval(numbers.Integral, 2, None, closed="left"),
-        Interval(numbers.Real, 0, 1, closed="right"),
+        Interval(RealNotInt, 0, 1, closed="right"),
     ],
     "word_length": [Interval(numbers.Integral, 1, None, closed="left")],
     "alphabet_size": [Interval(numbers.Integral, 2, None, closed="left")],

@@ -2,15 +2,22 @@
 
 An estimator declares what its parameters may be in ``_parameter_constraints``,
 as scikit-learn's do, and the stage base classes check them in ``fit``.
-Besides scikit-learn's :class:`Interval`, :class:`HasMethods`,
-:class:`StrOptions` and :class:`Options`, :class:`Quantity` and :class:`Span`
-describe physical parameters: their messages name the unit and a typical
-value. The checks a plugin runs in its
+Besides scikit-learn's :class:`Interval`, :class:`RealNotInt`,
+:class:`HasMethods`, :class:`StrOptions` and :class:`Options`,
+:class:`Quantity` and :class:`Span` describe physical parameters: their
+messages name the unit and a typical value. The checks a plugin runs in its
 own tests are in :mod:`pdm2learn.utils.estimator_checks`.
 """
 
-from sklearn.utils._param_validation import HasMethods, Interval, Options, StrOptions
+from sklearn.utils._param_validation import (
+    HasMethods,
+    Interval,
+    Options,
+    RealNotInt,
+    StrOptions,
+)
 
 from pdm2learn.utils._param_validation import Quantity, Span
 
-__all__ = ["HasMethods", "Interval", "Options", "Quantity", "Span", "StrOptions"]
+__all__ = ["HasMethods", "Interval", "Options", "Quantity",
+    "RealNotInt", "Span", "StrOptions"]

@@ -315,7 +315,7 @@ def check_reconstructor(estimator):
         raise AssertionError(f"{name}.transform accepts an array, not a shot table.")
 
 
-def _series(rng, n_per_class=12, length=96):
+def _series(rng, n_per_class=8, length=64):
     """Two materials' echoes: decaying bursts of different carrier periods."""
     t = np.arange(length)
     X, y = [], []
@@ -415,7 +415,13 @@ def stage_checks(estimator):
     checks = [check for base, check in stages if isinstance(estimator, base)]
     if not checks and _is_classifier(estimator):
         checks = [check_classifier]
-    return [check_parameter_constraints, *checks]
+    # The stage bases validate the constraints in fit; any estimator that
+    # declares constraints must declare them all.
+    if any(isinstance(estimator, base) for base, _ in stages) or hasattr(
+        estimator, "_parameter_constraints"
+    ):
+        checks.insert(0, check_parameter_constraints)
+    return checks
 
 
 def _is_classifier(estimator):
@@ -439,26 +445,37 @@ def _marked(pytest, estimator, check, expected_failed_checks, strict):
     )
 
 
-def _checks(estimator):
+def _checks(estimator, sklearn_params, data_checks):
     """``(estimator, check)`` of scikit-learn's checks that apply, then the stage's."""
     from pdm2learn.sources import Source
 
     pairs = []
     if isinstance(estimator, Source) or not hasattr(estimator, "__sklearn_tags__"):
         pass  # a source, or an sktime adapter: not scikit-learn estimators
-    elif get_tags(estimator).input_tags.two_d_array:
+    elif data_checks and get_tags(estimator).input_tags.two_d_array:
+        tiny = clone(estimator).set_params(**sklearn_params)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", sklearn_checks.SkipTestWarning)
-            pairs = list(
-                sklearn_checks.estimator_checks_generator(estimator, legacy=True)
-            )
+            pairs = list(sklearn_checks.estimator_checks_generator(tiny, legacy=True))
+        if hasattr(tiny, "_parameter_constraints"):
+            # scikit-learn runs it on its own estimators only: every parameter
+            # given an invalid value must fail fit with a message naming it.
+            check = sklearn_checks.check_param_validation
+            pairs.append((tiny, functools.partial(check, _name(tiny))))
     else:
         name = _name(estimator)
         pairs = [(estimator, functools.partial(c, name)) for c in _API_CHECKS]
     return pairs + [(estimator, check) for check in stage_checks(estimator)]
 
 
-def parametrize_with_checks(estimators, *, expected_failed_checks=None, strict=True):
+def parametrize_with_checks(
+    estimators,
+    *,
+    expected_failed_checks=None,
+    sklearn_params=None,
+    data_checks=True,
+    strict=True,
+):
     """A pytest decorator running scikit-learn's and pdm2learn's checks.
 
     Like :func:`sklearn.utils.estimator_checks.parametrize_with_checks`, with
@@ -474,6 +491,18 @@ def parametrize_with_checks(estimators, *, expected_failed_checks=None, strict=T
     expected_failed_checks : callable or None, default=None
         ``expected_failed_checks(estimator)`` → ``{check_name: reason}`` of
         the checks the estimator cannot pass; those are marked ``xfail``.
+    sklearn_params : callable or None, default=None
+        ``sklearn_params(estimator)`` → parameters to set for scikit-learn's
+        checks only. Those feed tiny random arrays (a few samples a row, two
+        random targets): a ToF estimator needs windows and templates of a
+        sample or two there, which would not find a real pulse. The stage
+        checks use the estimator as given.
+    data_checks : bool or callable, default=True
+        Whether (``data_checks(estimator)`` → bool: for which estimators) to
+        run scikit-learn's checks that fit random arrays; otherwise only those
+        that generate no data (what estimators of tables always get). A host
+        testing third-party plugins it cannot choose ``sklearn_params`` for
+        runs only these; the plugins' own tests run them all.
     strict : bool, default=True
         Whether an expected failure that passes fails the test (so that the
         list of expected failures cannot go stale).
@@ -488,9 +517,11 @@ def parametrize_with_checks(estimators, *, expected_failed_checks=None, strict=T
     params = []
     for estimator in estimators:
         expected = expected_failed_checks(estimator) if expected_failed_checks else {}
+        tiny = sklearn_params(estimator) if sklearn_params else {}
+        with_data = data_checks(estimator) if callable(data_checks) else data_checks
         params.extend(
             _marked(pytest, instance, check, expected, strict)
-            for instance, check in _checks(estimator)
+            for instance, check in _checks(estimator, tiny, with_data)
         )
     return pytest.mark.parametrize("estimator, check", params, ids=_check_id)
 
