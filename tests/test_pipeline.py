@@ -270,3 +270,49 @@ def test_bandpass_equals_sosfiltfilt_with_either_sosfilt(monkeypatch, kernel, dt
         out = bandpass.transform(rows)
         assert out.dtype == dtype
         np.testing.assert_array_equal(out, expected.astype(dtype))
+
+
+def test_steps_given_as_instances_or_names(data):
+    train, test = data
+    by_name = make_ranging_pipeline(train.fs, tof="cross-correlation",
+                                    rectifier="polynomial")  # fmt: skip
+    tof, rectifier = CrossCorrelationToF(fs=train.fs), PolynomialRectifier(degree=1)
+    given = make_ranging_pipeline(train.fs, tof=tof, rectifier=rectifier)
+    assert given.named_steps["tof"] is tof and given.named_steps["rectify"] is rectifier
+    assert type(by_name.named_steps["tof"]) is CrossCorrelationToF
+    by_name.set_params(rectify__degree=1)
+    for pipeline in (by_name, given):
+        pipeline.fit(train.waveforms, train.distance)
+    np.testing.assert_array_equal(
+        given.predict(test.waveforms), by_name.predict(test.waveforms)
+    )
+
+
+@pytest.mark.parametrize(
+    ("params", "error", "match"),
+    [
+        (
+            {"tof": CrossCorrelationToF},
+            TypeError,
+            r"tof must be the name of a pdm2learn.tof plugin \(one of "
+            r"cross-correlation.*\) or an estimator instance with fit and transform "
+            r"\(e.g. CrossCorrelationToF\(\)\), got <class",
+        ),
+        (
+            {"rectifier": 2},
+            TypeError,
+            r"rectifier must be the name of a pdm2learn.rectifiers plugin \(one of "
+            r"polynomial.*\) or an estimator instance .* got 2.",
+        ),
+        (
+            {"tof": CrossCorrelationToF(fs=10e6)},
+            ValueError,
+            r"The tof estimator samples at fs=10000000.0 Hz but the pipeline at "
+            r"fs=3600000.0 Hz",
+        ),
+        ({"tof": "envelopes"}, ValueError, r"Unknown pdm2learn.tof plugin 'envelopes'"),
+    ],
+)
+def test_bad_step_specifications_raise(params, error, match):
+    with pytest.raises(error, match=match):
+        make_ranging_pipeline(3.6e6, **params)

@@ -104,9 +104,13 @@ def test_plugin_reports_absent_pulses_and_bad_input(envelope_plugin, ranging_dat
     )
     quiet = np.random.default_rng(0).normal(scale=1e-3, size=(2, X.shape[1]))
     assert np.isnan(fitted.transform(quiet)).all()  # noise only: no pulse
-    with pytest.raises(ValueError, match="needs the target distances y"):
+    with pytest.raises(ValueError, match=r"call fit\(X, y\) with y = target distance"):
         tof_class(fs=train.fs).fit(X)
-    with pytest.raises(ValueError, match="fs must be a positive sampling rate"):
+    with pytest.raises(
+        ValueError,
+        match=r"The 'fs' parameter of EnvelopeToF must be a float in the range "
+        r"\[1000, 1e\+11\] in hertz \(Hz\)",
+    ):
         tof_class(fs=0).fit(X, train.distance)
 
 
@@ -135,8 +139,9 @@ def test_spline_rectifier_ranges_in_the_pipeline(spline_plugin, ranging_data):
     assert error.max(axis=0).max() < 0.02, error.max(axis=0)
 
 
-def test_spline_plugin_own_tests_pass(spline_plugin):
-    site, source = spline_plugin
+@pytest.mark.parametrize("fixture", ["envelope_plugin", "spline_plugin"])
+def test_plugin_own_tests_pass(fixture, request):
+    site, source = request.getfixturevalue(fixture)
     worktree = Path(__file__).resolve().parents[1]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), str(worktree)])}
     done = subprocess.run(

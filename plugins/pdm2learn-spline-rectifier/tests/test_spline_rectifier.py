@@ -12,6 +12,15 @@ from sklearn.base import clone
 
 from pdm2learn.datasets import make_ranging
 from pdm2learn.pipeline import make_ranging_pipeline
+from pdm2learn.utils.estimator_checks import parametrize_with_checks
+
+
+# scikit-learn's checks that fit data give two distinct targets, and a spline
+# needs five distances (it says so): the checks of the rectifier stage fit a
+# real calibration instead.
+@parametrize_with_checks([SplineRectifier()], data_checks=False)
+def test_keeps_the_rectifier_contract(estimator, check):
+    check(estimator)
 
 
 @pytest.fixture(scope="module")
@@ -123,9 +132,13 @@ def test_given_smoothing_and_temperature(calibration):
 @pytest.mark.parametrize(
     ("params", "message"),
     [
-        ({"smoothing": -1.0}, "smoothing must be a non-negative number"),
-        ({"smoothing": "gcv"}, "smoothing must be a non-negative number"),
-        ({"loss": "l1"}, "loss must be one of"),
+        (
+            {"smoothing": -1.0},
+            r"The 'smoothing' parameter of SplineRectifier must be a float in the "
+            r"range \[0.0, inf\) or None. Got -1.0 instead.",
+        ),
+        ({"smoothing": "gcv"}, r"'smoothing' parameter .* Got 'gcv' instead."),
+        ({"loss": "l1"}, r"The 'loss' parameter of SplineRectifier must be a str"),
     ],
 )
 def test_parameter_validation(calibration, params, message):

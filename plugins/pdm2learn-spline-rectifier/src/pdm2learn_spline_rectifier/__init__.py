@@ -1,12 +1,14 @@
 """A robust smoothing-spline rectifier: a pdm2learn plugin for the rectify stage."""
 
-import numbers
+from numbers import Real
+from typing import ClassVar
 
 import numpy as np
 from scipy.interpolate import make_smoothing_spline
 from sklearn.utils.validation import check_is_fitted
 
 from pdm2learn.rectification import BaseRectifier
+from pdm2learn.utils import Interval
 
 __all__ = ["SplineRectifier"]
 __version__ = "0.1.0"
@@ -84,6 +86,12 @@ class SplineRectifier(BaseRectifier):
     array([[9.125]])
     """
 
+    _parameter_constraints: ClassVar[dict] = {
+        **BaseRectifier._parameter_constraints,
+        # λ on the standardised ToF axis; None: by cross-validation.
+        "smoothing": [Interval(Real, 0, None, closed="left"), None],
+    }
+
     def __init__(
         self,
         smoothing=None,
@@ -102,18 +110,6 @@ class SplineRectifier(BaseRectifier):
     def smoothing_(self):
         check_is_fitted(self, "maps_")
         return np.array([np.nan if m is None else m.smoothing for m in self.maps_])
-
-    def _check_params(self):
-        if self.smoothing is not None and (
-            isinstance(self.smoothing, bool)
-            or not isinstance(self.smoothing, numbers.Real)
-            or not self.smoothing >= 0
-        ):
-            raise ValueError(
-                "smoothing must be a non-negative number (λ on the standardised "
-                f"ToF axis) or None to choose it by cross-validation, got "
-                f"{self.smoothing!r}."
-            )
 
     def _check_column(self, column, t, d):
         distinct = np.unique(d).size
