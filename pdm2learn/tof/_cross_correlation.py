@@ -415,13 +415,8 @@ class CrossCorrelationToF(BaseToFEstimator):
         return offsets
 
     def _window_samples(self, modality, window, fs):
-        try:
-            start, stop = (float(t) for t in window)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"{modality}_window must be a (start, stop) pair of times in s, "
-                f"got {window!r}."
-            ) from None
+        # A (start, stop) pair in s: _parameter_constraints checked its form.
+        start, stop = (float(t) for t in window)
         duration = self.n_features_in_ / fs
         if not 0 <= start < stop <= duration + 0.5 / fs:
             raise ValueError(

@@ -264,7 +264,9 @@ def check_calibrator(estimator):
     fitted = clone(estimator)
     assert fitted.fit(data.points) is fitted, f"{name}.fit must return self."
     v = np.asarray(fitted.v_, dtype=float)
-    assert v.shape == (3,) and np.isclose(np.linalg.norm(v), 1.0), v
+    assert v.shape == (3,) and np.isclose(np.linalg.norm(v), 1.0), (
+        f"{name}.v_ must be the beam direction as a unit 3-vector, got {v}."
+    )
     angle = np.degrees(np.arccos(np.clip(v @ data.truth["v"], -1, 1)))
     assert angle < 1.0, f"{name}'s beam direction is {angle:.2f}° off the truth."
     shots = data.points.set_index(data.points.index + 100)
