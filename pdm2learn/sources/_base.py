@@ -10,6 +10,9 @@ CAPABILITIES = ("hardware", "emulated", "scene", "replay", "resume")
 class Source(abc.ABC):
     """A way to record scans: the rig over serial, its emulator, the simulator…
 
+    This is the contract of the source stage (``pdm2learn.sources`` plugins),
+    which :func:`pdm2learn.utils.estimator_checks.check_source` checks.
+
     A source takes a :class:`~pdm2learn.hardware.ScanPlan` and either yields
     its :class:`~pdm2learn.hardware.Shot` objects (:meth:`scan`) or writes them
     to a scan file (:meth:`acquire`, with the scan file's guarantees: one
