@@ -100,7 +100,7 @@ def estimators(fs):
             oa_template=template,
             us_template=template,
             subsample=method,
-            min_snr=-np.inf,
+            false_alarm=1.0,  # every shot reported: no detection threshold
         )
         out[method] = est.fit(np.zeros((1, n_record)))
     return out
