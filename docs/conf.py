@@ -60,6 +60,7 @@ PUBLIC_MODULES = (
     "plugins",
     "exceptions",
     "acoustics",
+    "utils",
 )
 
 

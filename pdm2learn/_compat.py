@@ -15,16 +15,42 @@ import numbers
 
 import numpy as np
 from scipy import signal
+
+# scikit-learn's parameter-validation vocabulary, which every estimator's
+# ``_parameter_constraints`` is written in (as in scikit-learn itself and
+# imbalanced-learn). Constraints are built in class bodies, so these are
+# imported with the package: a release that moves them fails here, in one
+# place, rather than in every module.
+from sklearn.utils._param_validation import (
+    HasMethods,
+    Interval,
+    Options,
+    RealNotInt,
+    StrOptions,
+    _Constraint,
+    make_constraint,
+    validate_parameter_constraints,
+)
 from sklearn.utils.validation import validate_data
 
 __all__ = [
+    "Constraint",
+    "HasMethods",
+    "Interval",
+    "Options",
+    "RealNotInt",
+    "StrOptions",
     "check_feature_names",
     "check_n_features",
     "check_sample_weight",
     "feature_names_in",
     "get_feature_names",
+    "make_constraint",
     "sosfilt_rows",
+    "validate_parameter_constraints",
 ]
+
+Constraint = _Constraint  # the base class of a custom constraint
 
 _SKLEARN_VALIDATION = "sklearn.utils.validation"
 

@@ -1,13 +1,14 @@
 """Symbolic Fourier Approximation (SFA) of sliding windows (Schäfer 2015)."""
 
 import numbers
-from typing import Self
+from typing import ClassVar, Self
 
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from pdm2learn._validation import check_magnitude, squeeze_channel
+from pdm2learn.utils import Interval, RealNotInt
 
 __all__ = ["SFA"]
 
@@ -30,27 +31,34 @@ def check_series(estimator, X, reset):
     return X
 
 
-def window_samples(value, n_timepoints, name):
+# The word parameters of SFA, BOSS and BOSSClassifier.
+WORD_CONSTRAINTS = {
+    # Samples, or a fraction of the series length.
+    "window_size": [
+        Interval(numbers.Integral, 2, None, closed="left"),
+        Interval(RealNotInt, 0, 1, closed="right"),
+    ],
+    "word_length": [Interval(numbers.Integral, 1, None, closed="left")],
+    "alphabet_size": [Interval(numbers.Integral, 2, None, closed="left")],
+    "norm_mean": ["boolean"],
+}
+
+
+def window_samples(value, n_timepoints):
     """Samples from an int (samples) or a float in (0, 1] (fraction of the series).
 
-    A fraction is rounded to whole samples, and to at least 2: the shortest
-    window that has a Fourier coefficient beyond the mean.
+    ``value`` has passed its parameter constraints. A fraction is rounded to
+    whole samples, and to at least 2: the shortest window that has a Fourier
+    coefficient beyond the mean.
     """
-    if isinstance(value, bool):
-        pass  # a bool is an Integral, but no window length
-    elif isinstance(value, numbers.Integral):
+    if isinstance(value, numbers.Integral):
         return int(value)
-    elif isinstance(value, numbers.Real) and 0 < value <= 1:
-        return max(2, round(value * n_timepoints))
-    raise ValueError(
-        f"{name} must be an int (samples) or a float in (0, 1] (fraction of the "
-        f"series length), got {value!r}."
-    )
+    return max(2, round(value * n_timepoints))
 
 
 def resolve_window(window_size, n_timepoints):
     """Window length in samples of a ``window_size`` parameter, checked."""
-    window = window_samples(window_size, n_timepoints, "window_size")
+    window = window_samples(window_size, n_timepoints)
     if window < 2:
         raise ValueError(f"window_size must be at least 2 samples, got {window}.")
     if window > n_timepoints:
@@ -347,6 +355,8 @@ class SFA(TransformerMixin, BaseEstimator):
     (2, 33)
     """
 
+    _parameter_constraints: ClassVar[dict] = WORD_CONSTRAINTS
+
     def __init__(self, window_size=10, word_length=8, alphabet_size=4, norm_mean=True):
         self.window_size = window_size
         self.word_length = word_length
@@ -367,6 +377,7 @@ class SFA(TransformerMixin, BaseEstimator):
         -------
         self : SFA
         """
+        self._validate_params()
         X = check_series(self, X, reset=True)
         self.window_size_ = resolve_window(self.window_size, X.shape[1])
         check_word(self.word_length, self.alphabet_size, self.window_size_,
