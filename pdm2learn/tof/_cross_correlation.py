@@ -8,7 +8,7 @@ import numpy as np
 from scipy import fft
 from sklearn.utils.parallel import Parallel, delayed
 
-from pdm2learn.exceptions import TrainingSlipWarning
+from pdm2learn.exceptions import OutOfRangeWarning, TrainingSlipWarning
 from pdm2learn.tof._base import BaseToFEstimator, us_search_window
 from pdm2learn.tof._detection import detection_threshold
 from pdm2learn.tof._discovery import (
@@ -547,7 +547,7 @@ class CrossCorrelationToF(BaseToFEstimator):
             f"{outside} pulse(s) lie at the edge of {where} and are reported as "
             "NaN: the target is out of range. Fit with working_range (or windows) "
             "covering the distances you need.",
-            UserWarning,
+            OutOfRangeWarning,
             stacklevel=5,
         )
 
