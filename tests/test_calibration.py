@@ -106,6 +106,37 @@ def test_axis_std_matches_the_spread_of_the_axis_along_the_beam():
     np.testing.assert_allclose(reported, empirical, rtol=0.2)
 
 
+def test_angle_noise_of_a_pair_as_the_paper_states_it():
+    # The paper gives the noise σ_ik of the angle between a pair of frames.
+    # Centre points with exact turntable readings but the second edge frame's
+    # reading off by N(0, σ_ik), fitted with theta_std = σ_ik / √2: the
+    # reported σ of n and X_R ⊥ n must match their spread over the runs
+    # (the angle dominates: 0.5° against 1 µm of stage and depth noise).
+    pair_std = np.deg2rad(0.5)
+    rng = np.random.default_rng(7)
+    found, reported = [], []
+    for seed in range(60):
+        data = make_calibration(
+            mode="centers", stage_std=1e-3, depth_std=1e-3, theta_std=0.0,
+            random_state=seed,
+        )  # fmt: skip
+        # The reading's variance comes from theta_std, not the table.
+        points = data.points.drop(columns="var_theta")
+        edges = points["kind"] == "edge"
+        second = edges & (points["frame"] == points.loc[edges, "frame"].max())
+        points.loc[second, "theta"] += pair_std * rng.standard_normal()
+        cal = TurntableCalibrator(
+            stage_std=1e-3, depth_std=1e-3, theta_std=pair_std / np.sqrt(2)
+        ).fit(points)
+        found.append(errors(cal.v_, cal.n_, cal.center_, data.truth)[1:])
+        cov = cal.covariance_
+        reported.append([np.trace(cov[3:6, 3:6]), np.trace(cov[6:, 6:])])
+    found = np.array(found)
+    empirical = [np.sqrt(np.mean(np.radians(found[:, 0]) ** 2))]
+    empirical.append(np.sqrt(np.mean(found[:, 1] ** 2)))
+    np.testing.assert_allclose(np.sqrt(np.mean(reported, axis=0)), empirical, rtol=0.25)
+
+
 def test_axis_std_needs_the_covariance():
     data = make_calibration(mode="centers", random_state=0)
     with pytest.raises(NotFittedError):

@@ -116,7 +116,12 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
         no ``var_d``.
     theta_std : float, default=8.73e-4
         Standard deviation in rad of a turntable reading (0.05°), where the
-        table has no ``var_theta`` column (rad²).
+        table has no ``var_theta`` column (rad²). The paper states the noise
+        of the angle ``θ_ik`` between a pair of frames, ``σ_ik``; two readings
+        with independent errors give ``σ_ik = √2 · theta_std``, so pass
+        ``σ_ik / √2``. The noise is kept per reading, not per pair, because
+        with three or more frames the pair angles share readings
+        (``θ_ik + θ_kl = θ_il``), which independent pair errors would break.
     check_fit : {"warn", "raise", "off"}, default="warn"
         What to do when the joint fit's χ² test fails (p-value below 1e-3:
         the noise model does not explain the residuals): issue a
