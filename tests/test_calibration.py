@@ -18,9 +18,9 @@ from pdm2learn.calibration import (
     BeamCalibrator,
     CalibrationFitWarning,
     TurntableCalibrator,
-    amplitude_scatter,
     center_points,
     raw_points,
+    shot_noise,
 )
 from pdm2learn.datasets import make_calibration, make_ranging
 from pdm2learn.pipeline import make_ranging_pipeline
@@ -418,7 +418,7 @@ def test_center_points_weighting_and_covariance():
     assert excess["sx"] == pytest.approx((0.2 * 1 + 0.2 * 2 + 1.2 * 3) / 1.6)
 
 
-def test_amplitude_scatter_reads_the_noise_beyond_the_landing_error():
+def test_shot_noise_tells_the_landing_error_from_the_amplitude_noise():
     # Rows across a smooth (Lorentzian) spot profile, 0.1 mm raster.
     rng = np.random.default_rng(0)
     x = np.arange(-0.7, 0.75, 0.1)
@@ -432,13 +432,38 @@ def test_amplitude_scatter_reads_the_noise_beyond_the_landing_error():
             for a in amplitude
         ]
 
-    assert amplitude_scatter(rows(0.0, 0.05), stage_std=1e-6) == pytest.approx(
-        0.05, rel=0.15
-    )
-    # Landing error alone is explained by stage_std |∇A| (curvature leaves ~1 %).
-    assert amplitude_scatter(rows(0.02, 0.0), stage_std=0.02) < 0.02
-    noisy = amplitude_scatter(rows(0.02, 0.05), stage_std=0.02)
-    assert noisy == pytest.approx(0.05, rel=0.2)
+    stage, amplitude = shot_noise(rows(0.0, 0.05), stage_std=1e-6)
+    assert stage == 1e-6 and amplitude == pytest.approx(0.05, rel=0.15)
+    # The profile is not quadratic over five steps: a noise-free scan reads
+    # 1.5 % of amplitude noise, and the estimates sit on that floor.
+    assert shot_noise(rows(0.0, 0.0)) == pytest.approx((0.0, 0.015), abs=0.003)
+    # A small landing error under a large amplitude noise is read loosely
+    # (it then matters little for the covariances either).
+    cases = [(0.02, 0.0, 0.004), (0.02, 0.05, 0.004), (0.04, 0.02, 0.008),
+             (0.01, 0.05, 0.006)]  # fmt: skip
+    for landing, relative, tolerance in cases:
+        stage, amplitude = shot_noise(rows(landing, relative))
+        assert stage == pytest.approx(landing, abs=tolerance)
+        assert relative <= amplitude <= relative + 0.035
+    # A stated amplitude noise leaves only the landing error to estimate.
+    stage, amplitude = shot_noise(rows(0.03, 0.05), amplitude_std=0.05)
+    assert amplitude == 0.05 and stage == pytest.approx(0.03, rel=0.2)
+
+
+def test_center_points_estimate_the_shot_noise_they_use():
+    data = make_calibration(mode="waveforms", random_state=3, stage_std=0.04)
+    train = make_ranging(distances=np.arange(6.0, 18.01, 0.5), random_state=1)
+    ranging = make_ranging_pipeline(train.fs).fit(train.waveforms, train.distance)
+    raw = raw_points(data.shots, data.waveforms, ranging, data.fs)
+    auto = center_points(raw)
+    assert auto.attrs["stage_std"] == pytest.approx(0.04, rel=0.35)
+    stated = center_points(raw, stage_std=0.02)
+    assert stated.attrs["stage_std"] == 0.02
+    # The larger landing error widens the edge centres' lateral variance.
+    edges = auto["kind"] == "edge"
+    assert np.median(auto.loc[edges, "var_sx"] / stated.loc[edges, "var_sx"]) > 1.5
+    with pytest.raises(ValueError, match="stage_std must be a landing error in mm"):
+        center_points(raw, stage_std="estimate")
 
 
 def test_center_points_one_per_edge_row():

@@ -2,9 +2,9 @@
 
 from pdm2learn.calibration._beam import BeamCalibrator
 from pdm2learn.calibration._center_points import (
-    amplitude_scatter,
     center_points,
     raw_points,
+    shot_noise,
 )
 from pdm2learn.calibration._fit_check import CalibrationFitWarning
 from pdm2learn.calibration._io import load_calibration, save_calibration
@@ -14,9 +14,9 @@ __all__ = [
     "BeamCalibrator",
     "CalibrationFitWarning",
     "TurntableCalibrator",
-    "amplitude_scatter",
     "center_points",
     "load_calibration",
     "raw_points",
     "save_calibration",
+    "shot_noise",
 ]

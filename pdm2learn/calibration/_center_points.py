@@ -2,11 +2,12 @@
 
 import numpy as np
 import pandas as pd
+from scipy import optimize
 from scipy.signal import hilbert
 
 from pdm2learn.calibration._table import STAGE, check_positive
 
-__all__ = ["amplitude_scatter", "center_points", "raw_points"]
+__all__ = ["center_points", "raw_points", "shot_noise"]
 
 RAW_COLUMNS = ("frame", "kind", "theta", "d", *STAGE, "amplitude")
 
@@ -95,7 +96,7 @@ def raw_points(shots, waveforms, pipeline, fs, window=(-4e-6, 4e-6)):
 
 
 def center_points(
-    raw, threshold=0.5, min_points=2, stage_std=0.02, amplitude_std=None,
+    raw, threshold=0.5, min_points=2, stage_std="auto", amplitude_std=None,
     weighting="excess",
 ):  # fmt: skip
     """Centre points of tip and edge frames, with their covariances.
@@ -131,19 +132,20 @@ def center_points(
         Fraction of a group's peak amplitude a point needs to count.
     min_points : int, default=2
         Groups with fewer points above the threshold give no centre point.
-    stage_std : float or None, default=0.02
+    stage_std : float, "auto" or None, default="auto"
         Landing error in mm of the stage per axis and shot (actual minus
-        reported position). ``None`` follows the paper literally: the
+        reported position). ``"auto"`` estimates it from the scan itself,
+        together with ``amplitude_std`` if that is ``None`` (see
+        :func:`shot_noise`). ``None`` follows the paper literally: the
         covariance is ``Σ_P / n_eff`` with ``Σ_P`` the sample covariance of the
         group's raw stage readings (their raster spread: conservative in X and
         Z, nearly zero in Y), without the extraction error.
     amplitude_std : float or None, default=None
         Relative standard deviation of one shot's OA amplitude beyond the
         landing error (pulse-energy instability, electronic noise). ``None``
-        estimates it from the scan itself (see :func:`amplitude_scatter`): the
-        scatter of each kept amplitude about a local quadratic fit to its raster
-        neighbours (leave-one-out), minus the part ``stage_std |∇A|`` that the
-        landing error explains, pooled over all groups of the scan.
+        estimates it from the scan (see :func:`shot_noise`): the scatter of
+        each kept amplitude about a local quadratic fit to its raster
+        neighbours (leave-one-out), pooled over all groups of the scan.
     weighting : {"excess", "amplitude"}, default="excess"
         ``"excess"``: weights ``A_i − threshold·A_peak``, the amplitude above
         the threshold, so that a point crossing the threshold enters with zero
@@ -159,7 +161,9 @@ def center_points(
         One row per centre point with columns ``frame``, ``kind``, ``theta``,
         ``d``, ``sx``, ``sy``, ``sz``, ``var_d``, ``var_sx``, ``var_sy``,
         ``var_sz`` (mm²), ``n_points`` and, for edges, ``row``: the table
-        :class:`TurntableCalibrator` fits.
+        :class:`TurntableCalibrator` fits. ``points.attrs`` holds the shot
+        noise the covariances use: ``stage_std`` (mm) and ``amplitude_std``
+        (relative), estimated or as given.
     """
     if not isinstance(raw, pd.DataFrame):
         raise ValueError("raw must be a pandas DataFrame of raw points.")
@@ -173,7 +177,14 @@ def center_points(
         raise ValueError(f"threshold must be in (0, 1], got {threshold!r}.")
     if int(min_points) != min_points or min_points < 1:
         raise ValueError(f"min_points must be a positive integer, got {min_points!r}")
-    if stage_std is not None:
+    if stage_std is not None and not (isinstance(stage_std, str)
+                                      and stage_std == "auto"):  # fmt: skip
+        if isinstance(stage_std, str):
+            raise ValueError(
+                f"stage_std must be a landing error in mm, 'auto' (estimate it "
+                f"from the scan) or None (the paper's raster spread), got "
+                f"{stage_std!r}."
+            )
         stage_std = check_positive("stage_std", stage_std)
     if amplitude_std is not None:
         amplitude_std = check_positive("amplitude_std", amplitude_std, allow_zero=True)
@@ -200,9 +211,10 @@ def center_points(
         for (frame, kind), group in raw.groupby(["frame", "kind"], sort=True)
         for row, part in ([(None, group)] if kind == "tip" else group.groupby("row"))
     ]
-    if amplitude_std is None and stage_std is not None:
+    if stage_std is not None:
         parts = [part for *_, part in groups]
-        amplitude_std = amplitude_scatter(parts, threshold, stage_std)
+        stage_std, amplitude_std = shot_noise(parts, threshold, stage_std,
+                                              amplitude_std)  # fmt: skip
     noise = (stage_std, amplitude_std)
     rows = []
     for frame, kind, row, part in groups:
@@ -214,7 +226,10 @@ def center_points(
             rows.append(centre)
     columns = ["frame", "kind", "theta", "d", *STAGE, "var_d"]
     columns += [f"var_{c}" for c in STAGE] + ["n_points", "row"]
-    return pd.DataFrame(rows, columns=columns)
+    points = pd.DataFrame(rows, columns=columns)
+    # The shot noise the covariances rest on, for the report and rig.json.
+    points.attrs.update(stage_std=stage_std, amplitude_std=amplitude_std)
+    return points
 
 
 def _centre(part, threshold, min_points, noise, weighting):
@@ -283,16 +298,25 @@ def _amplitude_gradient(stage, amplitude):
     return slope
 
 
-def amplitude_scatter(groups, threshold=0.5, stage_std=0.02):
-    """Relative amplitude noise of one shot beyond the landing error, from a scan.
+def shot_noise(groups, threshold=0.5, stage_std="auto", amplitude_std=None):
+    """Landing error and relative amplitude noise of one shot, from a scan.
 
     Each group's kept amplitudes (at least ``threshold`` × its peak, with a
     depth) are predicted from their raster neighbours within 2.5 steps by a
-    quadratic least-squares fit that leaves the point out; with prediction
-    leverage ``h_i`` the residual ``r_i`` has variance ``σ²(A_i) (1 + h_i)``.
-    Pooled over the scan, ``s² = Σ (r_i² / (1 + h_i) − stage_std² |∇A_i|²) /
-    Σ A_i²``: the residual power not explained by the landing error, per unit
-    amplitude. Returns ``s`` (0 when the landing error explains it all).
+    quadratic least-squares fit that leaves the point out. One shot's
+    amplitude varies by ``σ²(A) = stage_std² |∇A|² + amplitude_std² A²``: a
+    stage landing off its reported position moves the amplitude along its
+    slope, and pulse energy and electronics scale it. A residual
+    ``r_i = A_i − Σ_j W_ij A_j`` then has variance ``σ²(A_i) + Σ_j W_ij²
+    σ²(A_j)`` (its own noise and its neighbours'), linear in the two unknown
+    squares, with the slope ``∇A`` taken from the neighbours' fit (the
+    point's own noise does not inflate it). The two terms grow differently
+    over the raster (the slope vanishes at the peak, the amplitude at the
+    flanks), so the unknown ones are found by non-negative least squares of
+    ``r_i²`` on them, pooled over all groups of the scan. A profile that is
+    not locally quadratic over five raster steps reads as a little extra
+    amplitude noise (about 1.5 % on a Lorentzian 0.6 mm wide at 0.1 mm
+    steps), which errs on the safe side.
 
     Parameters
     ----------
@@ -300,15 +324,23 @@ def amplitude_scatter(groups, threshold=0.5, stage_std=0.02):
         The raw-point groups (tip frames, edge rows) of one scan.
     threshold : float, default=0.5
         Fraction of a group's peak amplitude a point needs to count.
-    stage_std : float, default=0.02
-        Landing error of the stage in mm per axis and shot.
+    stage_std : float or "auto", default="auto"
+        Landing error of the stage in mm per axis and shot; ``"auto"``
+        estimates it.
+    amplitude_std : float or None, default=None
+        Relative amplitude noise of one shot; ``None`` estimates it.
 
     Returns
     -------
+    stage_std : float
+        Landing error in mm (the given one, or the estimate).
     amplitude_std : float
-        Estimated relative standard deviation of one shot's amplitude.
+        Relative standard deviation of one shot's amplitude (the given one,
+        or the estimate; 0 when the landing error explains it all).
     """
-    residual = explained = power = 0.0
+    # Per kept point: its residual², and the two noise terms' shares of its
+    # variance — its own plus its neighbours' through the prediction weights.
+    slope_share, power_share, scatter = [], [], []
     for part in groups:
         stage = part[list(STAGE)].to_numpy(float)
         depth = part["d"].to_numpy(float)
@@ -317,36 +349,59 @@ def amplitude_scatter(groups, threshold=0.5, stage_std=0.02):
         if not valid.any():
             continue
         keep = valid & (amplitude >= threshold * amplitude[valid].max())
-        r, h = _leave_one_out(stage, amplitude)
+        r, weights, slope2 = _leave_one_out(stage, amplitude)
+        near = np.sum(_amplitude_gradient(stage, amplitude) ** 2, axis=1)
+        slope2 = np.where(np.isfinite(slope2), slope2, near)
         use = keep & np.isfinite(r)
-        slope = _amplitude_gradient(stage, amplitude)[use]
-        residual += np.sum(r[use] ** 2 / (1 + h[use]))
-        explained += stage_std**2 * np.sum(slope**2)
-        power += np.sum(amplitude[use] ** 2)
-    if power == 0:
-        return 0.0
-    return float(np.sqrt(max(residual - explained, 0.0) / power))
+        squared = weights[use] ** 2
+        slope_share.append(slope2[use] + squared @ slope2)
+        power_share.append(amplitude[use] ** 2 + squared @ amplitude**2)
+        scatter.append(r[use] ** 2)
+    slope_share, power_share, scatter = (
+        np.concatenate(x or [np.empty(0)])
+        for x in (slope_share, power_share, scatter)
+    )
+    known = np.zeros_like(scatter)
+    design, unknown = [], []
+    for name, value, column in (("stage", stage_std, slope_share),
+                                ("amplitude", amplitude_std, power_share)):  # fmt: skip
+        if value is None or value == "auto":
+            design.append(column)
+            unknown.append(name)
+        else:
+            known += value**2 * column
+    found = dict.fromkeys(unknown, 0.0)
+    if unknown and scatter.size and np.any(np.column_stack(design) > 0):
+        coef, _ = optimize.nnls(np.column_stack(design), scatter - known)
+        found = dict(zip(unknown, np.sqrt(coef).tolist(), strict=True))
+    return (
+        float(found.get("stage", stage_std)),
+        float(found.get("amplitude", amplitude_std)),
+    )
 
 
 def _leave_one_out(stage, amplitude, radius=2.5):
-    """Leave-one-out residuals and leverages of a local quadratic raster fit.
+    """Leave-one-out predictions of a local quadratic raster fit.
 
     Coordinates are the raster's principal directions (a row is 1-D, an
-    X–Z raster 2-D), in raster steps; points with too few neighbours for the
-    fit get ``NaN``.
+    X–Z raster 2-D), in raster steps. Returns the residuals ``r``, the
+    prediction weights ``W`` (``r_i = A_i − W_i · A``, zero on the diagonal)
+    and the fit's slope ``|∇A|²`` in (amplitude/mm)²; points with too few
+    neighbours for the fit get ``NaN``.
     """
-    residual = np.full(len(stage), np.nan)
-    leverage = np.full(len(stage), np.nan)
-    if len(stage) < 2:
-        return residual, leverage
+    n = len(stage)
+    residual, slope2 = np.full(n, np.nan), np.full(n, np.nan)
+    weights = np.zeros((n, n))
+    if n < 2:
+        return residual, weights, slope2
     centred = stage - stage.mean(axis=0)
     _, sv, vt = np.linalg.svd(centred, full_matrices=False)
     u = centred @ vt[sv > 1e-6 * sv[0]].T
     distance = np.linalg.norm(u[:, None] - u[None], axis=2)
     np.fill_diagonal(distance, np.inf)
-    u = u / np.median(distance.min(axis=1))
-    distance = np.linalg.norm(u[:, None] - u[None], axis=2)
-    np.fill_diagonal(distance, np.inf)
+    step = np.median(distance.min(axis=1))  # mm
+    u = u / step
+    distance = distance / step
     dims = u.shape[1]
     pairs = [(a, b) for a in range(dims) for b in range(a, dims)]
 
@@ -354,14 +409,15 @@ def _leave_one_out(stage, amplitude, radius=2.5):
         quadratic = [x[:, a] * x[:, b] for a, b in pairs]
         return np.column_stack([np.ones(len(x)), x, *quadratic])
 
-    at_point = basis(np.zeros((1, dims)))[0]
-    for i in range(len(u)):
+    for i in range(n):
         near = distance[i] <= radius
         design = basis(u[near] - u[i])
         if len(design) <= design.shape[1]:
             continue
-        inverse = np.linalg.pinv(design.T @ design)
-        coef = inverse @ design.T @ amplitude[near]
-        residual[i] = amplitude[i] - at_point @ coef
-        leverage[i] = at_point @ inverse @ at_point
-    return residual, leverage
+        # Rows of the pseudo-inverse: the fit's value (row 0) and slope
+        # (rows 1..dims) at the point as weights on the neighbours.
+        solve = np.linalg.pinv(design)
+        weights[i, near] = solve[0]
+        residual[i] = amplitude[i] - solve[0] @ amplitude[near]
+        slope2[i] = np.sum((solve[1 : 1 + dims] @ amplitude[near]) ** 2) / step**2
+    return residual, weights, slope2
