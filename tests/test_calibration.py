@@ -137,6 +137,31 @@ def test_angle_noise_of_a_pair_as_the_paper_states_it():
     np.testing.assert_allclose(np.sqrt(np.mean(reported, axis=0)), empirical, rtol=0.25)
 
 
+def test_covariance_widens_when_the_residuals_exceed_the_noise_model():
+    # Centre points drawn with twice the noise the calibrator is told: χ²/dof
+    # reads ≈ 4 and the reported σ must follow the real spread, not the
+    # stated noise (which would under-report by 2×).
+    found, reported, ratio = [], [], []
+    for seed in range(40):
+        data = make_calibration(
+            mode="centers", stage_std=0.02, depth_std=0.03,
+            theta_std=np.deg2rad(0.1), random_state=seed,
+        )  # fmt: skip
+        stated = [c for c in data.points if c.startswith("var_")]
+        points = data.points.drop(columns=stated)
+        cal = TurntableCalibrator(check_fit="off").fit(points)  # stated: half
+        found.append(errors(cal.v_, cal.n_, cal.center_, data.truth))
+        cov = cal.covariance_
+        blocks = (slice(0, 3), slice(3, 6), slice(6, 9))
+        reported.append([np.trace(cov[b, b]) for b in blocks])
+        ratio.append(cal.chi2_ / cal.dof_)
+    assert 3 < np.median(ratio) < 5
+    found = np.array(found)
+    empirical = np.sqrt(np.mean(np.radians(found[:, :2]) ** 2, axis=0))
+    empirical = np.append(empirical, np.sqrt(np.mean(found[:, 2] ** 2)))
+    np.testing.assert_allclose(np.sqrt(np.mean(reported, axis=0)), empirical, rtol=0.3)
+
+
 def test_axis_std_needs_the_covariance():
     data = make_calibration(mode="centers", random_state=0)
     with pytest.raises(NotFittedError):

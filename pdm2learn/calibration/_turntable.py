@@ -43,6 +43,7 @@ _NEAR_HALF_TURN = 0.02  # |cos(Δθ/2)| below this a pair is a half turn
 _LINE_SPREAD = 0.2  # singular-value ratio above which edge points are no line
 _PARALLEL = np.deg2rad(5.0)  # filament this close to the axis: θ = π ambiguity
 _MIN_AXIS_ANGLE = np.deg2rad(5.0)  # filament this close to ⟂ axis: no sense
+WIDEN_BELOW_P = 0.05  # χ² p-value below which covariance_ widens by χ²/dof
 
 
 class TurntableCalibrator(TransformerMixin, BaseEstimator):
@@ -139,7 +140,9 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
         Turntable centre ``X_R`` in mm, in the gauge ``z = center_z``.
     covariance_ : ndarray of shape (9, 9) or None
         Covariance of ``(v_, n_, center_)`` stacked (mm² for the centre; rank
-        6), from the Jacobian of the joint fit; ``None`` if ``refine=False``.
+        6), from the Jacobian of the joint fit, multiplied by ``chi2_ /
+        dof_`` when ``p_value_`` is below 0.05 (the residuals then show more
+        scatter than the noise model states); ``None`` if ``refine=False``.
     linear_ : dict
         The linear solution: ``"v"``, ``"n"``, ``"center"``.
     tip_ : ndarray of shape (3,)
@@ -269,6 +272,14 @@ class TurntableCalibrator(TransformerMixin, BaseEstimator):
             # eq. 12 unless the design leaves one unobservable).
             n_free = np.linalg.matrix_rank(fit.result.jac)
             self.chi2_, self.dof_, self.p_value_ = chi2_test(fit.result.fun, n_free)
+            # Residuals larger than the noise model allows (p < 5 %) mean the
+            # model (a point-like tip, a straight filament, the stated noise)
+            # explains the data less well than it claims: widen the
+            # covariance by χ²/dof (the Birge ratio²). Below that the excess
+            # is within chance, and widening would only make good fits
+            # over-cautious.
+            if self.dof_ > 0 and self.p_value_ < WIDEN_BELOW_P:
+                self.covariance_ = self.covariance_ * (self.chi2_ / self.dof_)
             self.residuals_ = residual_table(tips, frames, fit.result.fun)
             check_fit(
                 self.check_fit, self.chi2_, self.dof_, self.p_value_,
