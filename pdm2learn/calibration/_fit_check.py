@@ -15,9 +15,10 @@ __all__ = [
 ]
 
 P_THRESHOLD = 1e-3  # p-value below which the model does not explain the data
-# The centre points' variances from the waveform chain understate the scatter
-# (χ²/dof up to 3.6 on good paper-design runs), so the warning allows them to be
-# this many times too small: it flags gross misfits, not a modest noise model.
+# Good runs on physics the noise model was not built on reach χ²/dof ≈ 3.9
+# (the scene renderer's tips are not points; measured in docs/calibration.md),
+# so the warning allows the variances to be this many times too small: it flags
+# a bad measurement, while a modest model error only widens covariance_.
 NOISE_ALLOWANCE = 4.0
 CHECK_FIT = ("warn", "raise", "off")
 
