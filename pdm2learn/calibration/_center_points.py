@@ -12,7 +12,7 @@ __all__ = ["center_points", "raw_points", "shot_noise"]
 RAW_COLUMNS = ("frame", "kind", "theta", "d", *STAGE, "amplitude")
 
 
-def raw_points(shots, waveforms, pipeline, fs, window=(-4e-6, 4e-6)):
+def raw_points(shots, waveforms, pipeline, fs, window=(-4e-6, 4e-6)) -> pd.DataFrame:
     """Depth and OA amplitude of every raw shot of a rig scan.
 
     The depth is the ranging pipeline's rectified OA distance; the amplitude
@@ -98,7 +98,7 @@ def raw_points(shots, waveforms, pipeline, fs, window=(-4e-6, 4e-6)):
 def center_points(
     raw, threshold=0.5, min_points=2, stage_std="auto", amplitude_std=None,
     weighting="excess",
-):  # fmt: skip
+) -> pd.DataFrame:  # fmt: skip
     """Centre points of tip and edge frames, with their covariances.
 
     In each group — a whole frame for ``kind="tip"`` (one centre per frame),
@@ -298,7 +298,9 @@ def _amplitude_gradient(stage, amplitude):
     return slope
 
 
-def shot_noise(groups, threshold=0.5, stage_std="auto", amplitude_std=None):
+def shot_noise(
+    groups, threshold=0.5, stage_std="auto", amplitude_std=None
+) -> tuple[float, float]:
     """Landing error and relative amplitude noise of one shot, from a scan.
 
     Each group's kept amplitudes (at least ``threshold`` × its peak, with a

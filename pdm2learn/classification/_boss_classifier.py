@@ -1,5 +1,7 @@
 """1-nearest-neighbour classification of BOSS histograms (one parameter set)."""
 
+from typing import ClassVar, Self
+
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils import check_random_state
@@ -16,6 +18,7 @@ from pdm2learn.classification._boss import (
 )
 from pdm2learn.classification._leave_one_out import leave_one_out_accuracy
 from pdm2learn.classification._sfa import (
+    WORD_CONSTRAINTS,
     check_series,
     n_coefficients,
     select_values,
@@ -84,6 +87,11 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
     array([0, 1])
     """
 
+    _parameter_constraints: ClassVar[dict] = {
+        **WORD_CONSTRAINTS,
+        "random_state": ["random_state"],
+    }
+
     def __init__(
         self,
         window_size=10,
@@ -98,7 +106,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
         self.norm_mean = norm_mean
         self.random_state = random_state
 
-    def fit(self, X, y):
+    def fit(self, X, y) -> Self:
         """Build the training histograms.
 
         Parameters
@@ -112,6 +120,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
         -------
         self : BOSSClassifier
         """
+        self._validate_params()
         X, self.y_index_ = check_targets(self, X, y)
         self.boss_ = BOSS(
             window_size=self.window_size,
@@ -141,7 +150,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
                             self.alphabet_size, [length])  # fmt: skip
         return codes[length]
 
-    def leave_one_out_score(self, X):
+    def leave_one_out_score(self, X) -> float:
         """Leave-one-out 1-NN accuracy on the training series.
 
         Parameters
@@ -173,7 +182,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
                                             self.histograms_)  # fmt: skip
         return nearest(distances, self.priority_, shared)
 
-    def predict_proba(self, X):
+    def predict_proba(self, X) -> np.ndarray:
         """One-hot class of the nearest training series.
 
         Parameters
@@ -192,7 +201,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
         proba[np.arange(X.shape[0]), self.y_index_[found]] = 1.0
         return proba
 
-    def predict(self, X):
+    def predict(self, X) -> np.ndarray:
         """Label of the nearest training series.
 
         Parameters

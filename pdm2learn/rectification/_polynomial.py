@@ -1,11 +1,13 @@
 """Polynomial rectification of ToFs into distances (paper §III-B, eqs. 3–4)."""
 
-from typing import NamedTuple
+from numbers import Integral
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 from sklearn.utils.validation import check_is_fitted
 
 from pdm2learn.rectification._base import BaseRectifier
+from pdm2learn.utils import Interval
 
 __all__ = ["PolynomialRectifier"]
 
@@ -46,18 +48,18 @@ class PolynomialRectifier(BaseRectifier):
 
     Attributes
     ----------
-    coef_ : ndarray of shape (n_features_in_, degree + 1)
+    coef_ : ndarray of shape ``(n_features_in_, degree + 1)``
         Coefficients per input column, highest power first (``np.polyval``
         order), in mm/sⁱ for the power ``i``. ``NaN`` for a column that had no
         readings in training.
-    coef_covariance_ : ndarray of shape (n_features_in_, degree + 1, degree + 1)
+    coef_covariance_ : ndarray of shape ``(n_features_in_, degree + 1, degree + 1)``
         Covariance of each column's coefficients (that of the final weighted
         least-squares fit, scaled by its residual variance).
-    residual_std_ : ndarray of shape (n_features_in_,)
+    residual_std_ : ndarray of shape ``(n_features_in_,)``
         Weighted RMS training residual per column, in mm.
-    maps_ : list of callable or None, of length n_features_in_
+    maps_ : list of callable or None, of length ``n_features_in_``
         The fitted polynomial of each column.
-    downweighted_ : ndarray of bool of shape (n_samples, n_features_in_)
+    downweighted_ : ndarray of bool of shape ``(n_samples, n_features_in_)``
         Training readings the Huber fit down-weighted (all ``False`` for the
         squared loss).
     fit_temperature_ : float or None
@@ -66,7 +68,7 @@ class PolynomialRectifier(BaseRectifier):
         Sound speed in m/s at ``fit_temperature_`` and ``humidity``.
     n_features_in_ : int
         Number of input columns (ToF modalities).
-    feature_names_in_ : ndarray of shape (n_features_in_,)
+    feature_names_in_ : ndarray of shape ``(n_features_in_,)``
         Input column names, when the input had them.
 
     Examples
@@ -78,6 +80,11 @@ class PolynomialRectifier(BaseRectifier):
     >>> PolynomialRectifier(degree=1).fit(t, d).transform([[75e-6]]).round(3)
     array([[9.125]])
     """
+
+    _parameter_constraints: ClassVar[dict] = {
+        **BaseRectifier._parameter_constraints,
+        "degree": [Interval(Integral, 0, None, closed="left")],
+    }
 
     def __init__(
         self,
@@ -92,16 +99,6 @@ class PolynomialRectifier(BaseRectifier):
         self.loss = loss
         self.temperature = temperature
         self.humidity = humidity
-
-    def _check_params(self):
-        if (
-            isinstance(self.degree, bool)
-            or int(self.degree) != self.degree
-            or self.degree < 0
-        ):
-            raise ValueError(
-                f"degree must be a non-negative integer, got {self.degree!r}."
-            )
 
     def _check_column(self, column, t, d):
         n_terms = int(self.degree) + 1
