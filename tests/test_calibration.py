@@ -18,9 +18,9 @@ from pdm2learn.calibration import (
     BeamCalibrator,
     CalibrationFitWarning,
     TurntableCalibrator,
-    amplitude_scatter,
     center_points,
     raw_points,
+    shot_noise,
 )
 from pdm2learn.datasets import make_calibration, make_ranging
 from pdm2learn.pipeline import make_ranging_pipeline
@@ -104,6 +104,62 @@ def test_axis_std_matches_the_spread_of_the_axis_along_the_beam():
     reported = np.sqrt(np.mean(np.square(predicted), axis=0))
     assert empirical[2] > 10 * empirical[0]  # the lever arm
     np.testing.assert_allclose(reported, empirical, rtol=0.2)
+
+
+def test_angle_noise_of_a_pair_as_the_paper_states_it():
+    # The paper gives the noise σ_ik of the angle between a pair of frames.
+    # Centre points with exact turntable readings but the second edge frame's
+    # reading off by N(0, σ_ik), fitted with theta_std = σ_ik / √2: the
+    # reported σ of n and X_R ⊥ n must match their spread over the runs
+    # (the angle dominates: 0.5° against 1 µm of stage and depth noise).
+    pair_std = np.deg2rad(0.5)
+    rng = np.random.default_rng(7)
+    found, reported = [], []
+    for seed in range(60):
+        data = make_calibration(
+            mode="centers", stage_std=1e-3, depth_std=1e-3, theta_std=0.0,
+            random_state=seed,
+        )  # fmt: skip
+        # The reading's variance comes from theta_std, not the table.
+        points = data.points.drop(columns="var_theta")
+        edges = points["kind"] == "edge"
+        second = edges & (points["frame"] == points.loc[edges, "frame"].max())
+        points.loc[second, "theta"] += pair_std * rng.standard_normal()
+        cal = TurntableCalibrator(
+            stage_std=1e-3, depth_std=1e-3, theta_std=pair_std / np.sqrt(2)
+        ).fit(points)
+        found.append(errors(cal.v_, cal.n_, cal.center_, data.truth)[1:])
+        cov = cal.covariance_
+        reported.append([np.trace(cov[3:6, 3:6]), np.trace(cov[6:, 6:])])
+    found = np.array(found)
+    empirical = [np.sqrt(np.mean(np.radians(found[:, 0]) ** 2))]
+    empirical.append(np.sqrt(np.mean(found[:, 1] ** 2)))
+    np.testing.assert_allclose(np.sqrt(np.mean(reported, axis=0)), empirical, rtol=0.25)
+
+
+def test_covariance_widens_when_the_residuals_exceed_the_noise_model():
+    # Centre points drawn with twice the noise the calibrator is told: χ²/dof
+    # reads ≈ 4 and the reported σ must follow the real spread, not the
+    # stated noise (which would under-report by 2×).
+    found, reported, ratio = [], [], []
+    for seed in range(40):
+        data = make_calibration(
+            mode="centers", stage_std=0.02, depth_std=0.03,
+            theta_std=np.deg2rad(0.1), random_state=seed,
+        )  # fmt: skip
+        stated = [c for c in data.points if c.startswith("var_")]
+        points = data.points.drop(columns=stated)
+        cal = TurntableCalibrator(check_fit="off").fit(points)  # stated: half
+        found.append(errors(cal.v_, cal.n_, cal.center_, data.truth))
+        cov = cal.covariance_
+        blocks = (slice(0, 3), slice(3, 6), slice(6, 9))
+        reported.append([np.trace(cov[b, b]) for b in blocks])
+        ratio.append(cal.chi2_ / cal.dof_)
+    assert 3 < np.median(ratio) < 5
+    found = np.array(found)
+    empirical = np.sqrt(np.mean(np.radians(found[:, :2]) ** 2, axis=0))
+    empirical = np.append(empirical, np.sqrt(np.mean(found[:, 2] ** 2)))
+    np.testing.assert_allclose(np.sqrt(np.mean(reported, axis=0)), empirical, rtol=0.3)
 
 
 def test_axis_std_needs_the_covariance():
@@ -391,7 +447,7 @@ def test_center_points_weighting_and_covariance():
     assert excess["sx"] == pytest.approx((0.2 * 1 + 0.2 * 2 + 1.2 * 3) / 1.6)
 
 
-def test_amplitude_scatter_reads_the_noise_beyond_the_landing_error():
+def test_shot_noise_tells_the_landing_error_from_the_amplitude_noise():
     # Rows across a smooth (Lorentzian) spot profile, 0.1 mm raster.
     rng = np.random.default_rng(0)
     x = np.arange(-0.7, 0.75, 0.1)
@@ -405,13 +461,38 @@ def test_amplitude_scatter_reads_the_noise_beyond_the_landing_error():
             for a in amplitude
         ]
 
-    assert amplitude_scatter(rows(0.0, 0.05), stage_std=1e-6) == pytest.approx(
-        0.05, rel=0.15
-    )
-    # Landing error alone is explained by stage_std |∇A| (curvature leaves ~1 %).
-    assert amplitude_scatter(rows(0.02, 0.0), stage_std=0.02) < 0.02
-    noisy = amplitude_scatter(rows(0.02, 0.05), stage_std=0.02)
-    assert noisy == pytest.approx(0.05, rel=0.2)
+    stage, amplitude = shot_noise(rows(0.0, 0.05), stage_std=1e-6)
+    assert stage == 1e-6 and amplitude == pytest.approx(0.05, rel=0.15)
+    # The profile is not quadratic over five steps: a noise-free scan reads
+    # 1.5 % of amplitude noise, and the estimates sit on that floor.
+    assert shot_noise(rows(0.0, 0.0)) == pytest.approx((0.0, 0.015), abs=0.003)
+    # A small landing error under a large amplitude noise is read loosely
+    # (it then matters little for the covariances either).
+    cases = [(0.02, 0.0, 0.004), (0.02, 0.05, 0.004), (0.04, 0.02, 0.008),
+             (0.01, 0.05, 0.006)]  # fmt: skip
+    for landing, relative, tolerance in cases:
+        stage, amplitude = shot_noise(rows(landing, relative))
+        assert stage == pytest.approx(landing, abs=tolerance)
+        assert relative <= amplitude <= relative + 0.035
+    # A stated amplitude noise leaves only the landing error to estimate.
+    stage, amplitude = shot_noise(rows(0.03, 0.05), amplitude_std=0.05)
+    assert amplitude == 0.05 and stage == pytest.approx(0.03, rel=0.2)
+
+
+def test_center_points_estimate_the_shot_noise_they_use():
+    data = make_calibration(mode="waveforms", random_state=3, stage_std=0.04)
+    train = make_ranging(distances=np.arange(6.0, 18.01, 0.5), random_state=1)
+    ranging = make_ranging_pipeline(train.fs).fit(train.waveforms, train.distance)
+    raw = raw_points(data.shots, data.waveforms, ranging, data.fs)
+    auto = center_points(raw)
+    assert auto.attrs["stage_std"] == pytest.approx(0.04, rel=0.35)
+    stated = center_points(raw, stage_std=0.02)
+    assert stated.attrs["stage_std"] == 0.02
+    # The larger landing error widens the edge centres' lateral variance.
+    edges = auto["kind"] == "edge"
+    assert np.median(auto.loc[edges, "var_sx"] / stated.loc[edges, "var_sx"]) > 1.5
+    with pytest.raises(ValueError, match="stage_std must be a landing error in mm"):
+        center_points(raw, stage_std="estimate")
 
 
 def test_center_points_one_per_edge_row():

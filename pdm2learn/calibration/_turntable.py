@@ -49,6 +49,7 @@ _NEAR_HALF_TURN = 0.02  # |cos(Δθ/2)| below this a pair is a half turn
 _LINE_SPREAD = 0.2  # singular-value ratio above which edge points are no line
 _PARALLEL = np.deg2rad(5.0)  # filament this close to the axis: θ = π ambiguity
 _MIN_AXIS_ANGLE = np.deg2rad(5.0)  # filament this close to ⟂ axis: no sense
+WIDEN_BELOW_P = 0.05  # χ² p-value below which covariance_ widens by χ²/dof
 
 
 class TurntableCalibrator(BaseCalibrator):
@@ -122,7 +123,12 @@ class TurntableCalibrator(BaseCalibrator):
         no ``var_d``.
     theta_std : float, default=8.73e-4
         Standard deviation in rad of a turntable reading (0.05°), where the
-        table has no ``var_theta`` column (rad²).
+        table has no ``var_theta`` column (rad²). The paper states the noise
+        of the angle ``θ_ik`` between a pair of frames, ``σ_ik``; two readings
+        with independent errors give ``σ_ik = √2 · theta_std``, so pass
+        ``σ_ik / √2``. The noise is kept per reading, not per pair, because
+        with three or more frames the pair angles share readings
+        (``θ_ik + θ_kl = θ_il``), which independent pair errors would break.
     check_fit : {"warn", "raise", "off"}, default="warn"
         What to do when the joint fit's χ² test fails (p-value below 1e-3:
         the noise model does not explain the residuals): issue a
@@ -140,7 +146,9 @@ class TurntableCalibrator(BaseCalibrator):
         Turntable centre ``X_R`` in mm, in the gauge ``z = center_z``.
     covariance_ : ndarray of shape (9, 9) or None
         Covariance of ``(v_, n_, center_)`` stacked (mm² for the centre; rank
-        6), from the Jacobian of the joint fit; ``None`` if ``refine=False``.
+        6), from the Jacobian of the joint fit, multiplied by ``chi2_ /
+        dof_`` when ``p_value_`` is below 0.05 (the residuals then show more
+        scatter than the noise model states); ``None`` if ``refine=False``.
     linear_ : dict
         The linear solution: ``"v"``, ``"n"``, ``"center"``.
     tip_ : ndarray of shape (3,)
@@ -270,6 +278,14 @@ class TurntableCalibrator(BaseCalibrator):
             # eq. 12 unless the design leaves one unobservable).
             n_free = np.linalg.matrix_rank(fit.result.jac)
             self.chi2_, self.dof_, self.p_value_ = chi2_test(fit.result.fun, n_free)
+            # Residuals larger than the noise model allows (p < 5 %) mean the
+            # model (a point-like tip, a straight filament, the stated noise)
+            # explains the data less well than it claims: widen the
+            # covariance by χ²/dof (the Birge ratio²). Below that the excess
+            # is within chance, and widening would only make good fits
+            # over-cautious.
+            if self.dof_ > 0 and self.p_value_ < WIDEN_BELOW_P:
+                self.covariance_ = self.covariance_ * (self.chi2_ / self.dof_)
             self.residuals_ = residual_table(tips, frames, fit.result.fun)
             check_fit(
                 self.check_fit, self.chi2_, self.dof_, self.p_value_,
