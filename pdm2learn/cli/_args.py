@@ -8,18 +8,28 @@ anything runs.
 import argparse
 import json
 import math
+from pathlib import Path
 
 __all__ = [
+    "FIGURE_SUFFIXES",
     "UsageError",
     "angle",
     "assignment",
+    "at_least",
     "count",
     "feedrate",
     "json_object",
+    "nonnegative",
     "number",
     "number_list",
+    "output_file",
+    "plugin",
     "positive",
 ]
+
+# What matplotlib's Agg canvas writes (Figure.savefig picks it by the suffix).
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".tif", ".tiff",
+                   ".webp", ".eps", ".ps")  # fmt: skip
 
 
 class UsageError(Exception):
@@ -47,12 +57,75 @@ def positive(unit):
     return parse
 
 
-def count(text):
-    """An integer >= 1."""
-    value = number(text, int)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
-    return value
+def nonnegative(unit):
+    """A type for finite numbers >= 0 in ``unit``."""
+
+    def parse(text):
+        value = number(text, float)
+        if not (math.isfinite(value) and value >= 0):
+            raise argparse.ArgumentTypeError(f"must be >= 0 {unit}, got {text!r}")
+        return value
+
+    return parse
+
+
+def at_least(least):
+    """A type for integers >= ``least``."""
+
+    def parse(text):
+        value = number(text, int)
+        if value < least:
+            raise argparse.ArgumentTypeError(
+                f"must be an integer >= {least}, got {text!r}"
+            )
+        return value
+
+    return parse
+
+
+count = at_least(1)
+count.__doc__ = "An integer >= 1."
+
+
+def output_file(*suffixes):
+    """A type for a file to write: named with one of ``suffixes``, in a folder
+    that exists — checked before any work, not after it."""
+
+    def parse(text):
+        path = Path(text)
+        if path.suffix.lower() not in suffixes:
+            raise argparse.ArgumentTypeError(
+                f"must end in {' or '.join(suffixes)} (the format is chosen by "
+                f"the extension), got {text!r}"
+            )
+        if not path.parent.is_dir():
+            raise argparse.ArgumentTypeError(
+                f"the folder {str(path.parent)!r} does not exist; create it or "
+                f"write elsewhere, got {text!r}"
+            )
+        return text
+
+    return parse
+
+
+def plugin(stage):
+    """A type for the name of an installed plugin of ``stage`` (``pdm2 plugins``).
+
+    Reads package metadata only; the plugin is imported when the command runs.
+    """
+
+    def parse(text):
+        from pdm2learn.plugins import available
+
+        names = available(stage)
+        if text not in names:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not an installed {stage} plugin; installed: "
+                f"{', '.join(names) or 'none'} (pdm2 plugins lists them)"
+            )
+        return text
+
+    return parse
 
 
 def angle(text):

@@ -1,20 +1,26 @@
 """``pdm2 calibrate``: beam direction, turntable axis and centre from a
 calibration scan (or, with ``--virtual``, from a simulated rig run)."""
 
-from pdm2learn.cli._args import UsageError
+from pdm2learn.cli._args import (
+    UsageError,
+    assignment,
+    output_file,
+    plugin,
+    positive,
+)
+from pdm2learn.cli._progress import step
 
 __all__ = ["add_parsers", "calibrated_rig"]
 
 
-def calibrated_rig(fs, seed):
+def calibrated_rig(args):
     """Fit the ranging pipeline, then calibrate the virtual rig with it.
 
     Parameters
     ----------
-    fs : float
-        Sampling rate in Hz.
-    seed : int
-        Seed of the ranging draw; the rig run uses ``seed + 1``.
+    args : argparse.Namespace
+        With ``fs`` (sampling rate in Hz), ``seed`` (of the ranging draw; the
+        rig run uses ``seed + 1``) and ``quiet``.
 
     Returns
     -------
@@ -24,8 +30,11 @@ def calibrated_rig(fs, seed):
     """
     from pdm2learn.experiments._calibration import calibrate_rig, fit_ranging
 
-    ranging = fit_ranging(fs, random_state=seed)
-    return ranging, calibrate_rig(ranging, fs=fs, random_state=seed + 1)
+    with step(args, "fitting the ranging on a simulated sweep"):
+        ranging = fit_ranging(args.fs, random_state=args.seed)
+    with step(args, "scanning and calibrating the virtual rig"):
+        run = calibrate_rig(ranging, fs=args.fs, random_state=args.seed + 1)
+    return ranging, run
 
 
 def _report(calibrator, truth):
@@ -51,27 +60,59 @@ def _report(calibrator, truth):
               "ranging's zero, which cancels in reconstructions)")  # fmt: skip
 
 
+def _report_beam(calibrator, truth):
+    """A beam-only calibration (the manipulator case): ``v`` and the tip."""
+    import numpy as np
+
+    std = (np.sqrt(np.clip(np.diag(calibrator.covariance_), 0, None))
+           if calibrator.covariance_ is not None else np.full(3, np.nan))  # fmt: skip
+    cells = "; ".join(f"{x:.4f} ± {s:.4f}" for x, s in zip(calibrator.v_, std,
+                                                              strict=True))  # fmt: skip
+    tip = "; ".join(f"{x:.3f}" for x in calibrator.tip_)
+    print(f"  v        [{cells}]\n  tip (mm) [{tip}]")
+    if truth is not None:
+        error = np.degrees(np.arccos(np.clip(abs(calibrator.v_ @ truth["v"]), 0, 1)))
+        print(f"error against the scene's truth: v {error:.3f}°")
+
+
 def _calibrate(args):
     if args.virtual:
-        _, run = calibrated_rig(args.fs, args.seed)
+        if args.calibrator != "turntable" or args.set:
+            raise UsageError("--virtual runs the paper's turntable calibration; "
+                             "drop --calibrator and --set")  # fmt: skip
+        _, run = calibrated_rig(args)
         print("Calibration of the virtual rig (estimate ± 1σ / hidden truth)")
         _report(run.calibrator, run.truth)
         return 0
-    if args.scan is None or args.ranging is None or args.output is None:
+    if args.scan is None or args.ranging is None:
         raise UsageError(
             "give the calibration scan, --ranging MODEL and -o rig.json "
             "(or --virtual to calibrate the simulated rig)"
         )
     import numpy as np
 
-    from pdm2learn.calibration import save_calibration
+    from pdm2learn.calibration import TurntableCalibrator, save_calibration
     from pdm2learn.datasets import load_scan
+    from pdm2learn.plugins import load
     from pdm2learn.workflow import calibrate, load_model
 
+    turntable = issubclass(load("calibrators", args.calibrator), TurntableCalibrator)
+    if turntable and args.output is None:
+        raise UsageError("give -o rig.json, the calibration file pdm2 reconstruct "
+                         "reads")  # fmt: skip
+    if not turntable and args.output is not None:
+        raise UsageError(
+            f"rig.json holds a turntable calibration; --calibrator "
+            f"{args.calibrator} gives only the beam direction (printed): drop -o, "
+            "or use --calibrator turntable"
+        )
     ranging = load_model(args.ranging, "ranging")
     scan = load_scan(args.scan)
     try:
-        result = calibrate(scan, ranging, threshold=args.threshold)
+        with step(args, f"ranging {len(scan.shots)} shots and fitting the "
+                  f"{args.calibrator} calibration"):  # fmt: skip
+            result = calibrate(scan, ranging, threshold=args.threshold,
+                               calibrator=args.calibrator, **dict(args.set or []))
         scene = scan.attrs.get("scene")
     finally:
         scan.file.close()
@@ -82,6 +123,10 @@ def _calibrate(args):
     if isinstance(scene, dict) and "truth" in scene:
         truth = {k: np.asarray(scene["truth"][k], dtype=float)
                  for k in ("v", "n", "center")}  # fmt: skip
+    if not turntable:
+        print(f"Beam direction ({args.calibrator}, estimate ± 1σ)")
+        _report_beam(result.calibrator, truth)
+        return 0
     _report(result.calibrator, truth)
     path = save_calibration(result.calibrator, args.output, scan=str(args.scan),
                             ranging=str(args.ranging))  # fmt: skip
@@ -98,14 +143,25 @@ def add_parsers(commands, parents):
         "(pdm2 scan --plan calibration)",
     )  # fmt: skip
     parser.add_argument("scan", nargs="?", help="the calibration scan file (.h5)")
-    parser.add_argument("--ranging", help="ranging model file (pdm2 fit)")
-    parser.add_argument("-o", "--output", help="calibration file to write (rig.json)")
+    parser.add_argument("--ranging", metavar="MODEL.joblib",
+                        help="ranging model file (pdm2 fit)")  # fmt: skip
+    parser.add_argument("-o", "--output", type=output_file(".json"),
+                        help="calibration file to write (rig.json)")  # fmt: skip
+    parser.add_argument("--calibrator", type=plugin("calibrators"),
+                        default="turntable", metavar="NAME",
+                        help="calibrator plugin: turntable (v, n, X_R: a rig.json) "
+                        "or beam (v only, printed); pdm2 plugins lists them")
+    parser.add_argument("--set", type=assignment, action="append",
+                        metavar="KEY=VALUE", help="a parameter of the calibrator, "
+                        "e.g. refine=false (repeatable)")  # fmt: skip
     parser.add_argument("--threshold", type=float, default=0.5,
                         help="fraction of a group's peak OA amplitude a shot "
-                        "needs to count (default 0.5)")  # fmt: skip
+                        "needs to count")  # fmt: skip
     virtual = parser.add_argument_group("virtual rig")
     virtual.add_argument("--virtual", action="store_true",
                          help="calibrate the simulated rig")  # fmt: skip
-    virtual.add_argument("--fs", type=float, default=10e6, help="sampling rate in Hz")
-    virtual.add_argument("--seed", type=int, default=0, help="random seed")
+    virtual.add_argument("--fs", type=positive("Hz"), default=10e6,
+                         help="sampling rate in Hz")  # fmt: skip
+    virtual.add_argument("--seed", type=int, default=0,
+                         help="seed of the ranging draw (the rig run: seed + 1)")
     parser.set_defaults(run=_calibrate)

@@ -4,8 +4,18 @@ paper's experiment on the virtual sensor, §V-C)."""
 
 from pathlib import Path
 
-from pdm2learn.cli._args import UsageError, count, number_list
+from pdm2learn.cli._args import (
+    FIGURE_SUFFIXES,
+    UsageError,
+    assignment,
+    at_least,
+    count,
+    number_list,
+    output_file,
+    plugin,
+)
 from pdm2learn.cli._names import MATERIAL_SET_NAMES
+from pdm2learn.cli._progress import progress_bar, step
 
 __all__ = ["add_parsers"]
 
@@ -15,15 +25,21 @@ def _virtual(args):
 
     from pdm2learn.datasets import make_materials
     from pdm2learn.experiments import material_experiment, plot_material_confusion
+    from pdm2learn.workflow._choose import choose
 
-    data = make_materials(args.kind, n_per_class=args.n_per_class,
-                          random_state=args.seed)  # fmt: skip
+    classifier = choose("classifiers", args.classifier, random_state=args.seed,
+                        **dict(args.set or []))  # fmt: skip
+    with step(args, f"simulating {args.n_per_class} records per {args.kind} target"):
+        data = make_materials(args.kind, n_per_class=args.n_per_class,
+                              random_state=args.seed)  # fmt: skip
     result = material_experiment(
-        data.waveforms, data.target, n_trials=args.trials, n_jobs=args.n_jobs,
-        random_state=args.seed,
+        data.waveforms, data.target, n_trials=args.trials, classifier=classifier,
+        n_jobs=args.n_jobs, random_state=args.seed,
+        progress=progress_bar(args, f"{args.classifier} trials", "trials"),
     )  # fmt: skip
     print(data.DESCR)
-    print(f"accuracy {result.accuracy:.3f} ± {result.accuracy_std:.3f} over "
+    print(f"{args.classifier}: accuracy {result.accuracy:.3f} ± "
+          f"{result.accuracy_std:.3f} over "
           f"{args.trials} trials (paper: ≥ 0.97 daily, 1.00 thickness, "
           "1.00 challenging)")  # fmt: skip
     _print_confusion(result.labels, result.confusion)
@@ -61,6 +77,9 @@ def _train(args):
         result = train_classifier(
             scan, classifier=args.classifier, window=_window(args), cv=args.cv,
             n_jobs=args.n_jobs, random_state=args.seed,
+            progress=progress_bar(args, f"{args.classifier} {args.cv}-fold CV + fit",
+                                  "folds"),
+            **dict(args.set or []),
         )  # fmt: skip
     finally:
         scan.file.close()
@@ -88,7 +107,8 @@ def _predict(args):
     model = load_model(args.model, "classifier")
     scan = load_scan(args.scan)
     try:
-        shots = predict_materials(scan, model)
+        with step(args, f"classifying the records of {args.scan}"):
+            shots = predict_materials(scan, model)
     finally:
         scan.file.close()
     names, counts = np.unique(shots["predicted"], return_counts=True)
@@ -107,16 +127,27 @@ def _predict(args):
 
 def _classify(args):
     if args.virtual:
+        if args.scan or args.output or args.model:
+            raise UsageError("--virtual simulates its records and writes no model "
+                             "or predictions: drop the scan, -o and --model "
+                             "(--figure saves the confusion matrix)")  # fmt: skip
         return _virtual(args)
     if args.scan is None:
         raise UsageError("give a material scan (or --virtual --kind daily)")
     if args.model is not None:
+        if args.output and not args.output.lower().endswith(".csv"):
+            raise UsageError(f"with --model, -o is the predictions' CSV file "
+                             f"(.csv), got {args.output!r}")  # fmt: skip
         return _predict(args)
     if args.output is None:
         raise UsageError(
             "give -o MODEL.joblib to train on the scan, or --model MODEL.joblib "
             "to predict its materials"
         )
+    if not args.output.lower().endswith(".joblib"):
+        raise UsageError(f"training writes the model to a .joblib file; got -o "
+                         f"{args.output!r} (a .csv is for predictions, with "
+                         "--model)")  # fmt: skip
     return _train(args)
 
 
@@ -127,24 +158,40 @@ def add_parsers(commands, parents):
         help="train a material classifier on a material scan (pdm2 scan --plan "
         "materials), or predict with one",
     )  # fmt: skip
-    parser.add_argument("scan", nargs="?", help="the material scan file (.h5)")
-    parser.add_argument("-o", "--output",
-                        help="training: the model file (.joblib); prediction: a "
-                        "CSV of the predictions")  # fmt: skip
-    parser.add_argument("--model", help="predict with this classifier file")
-    parser.add_argument("--classifier", default="boss-ensemble",
-                        help="classifier plugin name (pdm2 plugins)")  # fmt: skip
+    parser.add_argument("scan", nargs="?",
+                        help="the material scan file (.h5)")  # fmt: skip
+    parser.add_argument("-o", "--output", type=output_file(".joblib", ".csv"),
+                        help="training: the model file to write (.joblib); "
+                        "prediction (--model): a CSV of the predictions")  # fmt: skip
+    parser.add_argument("--model", metavar="MODEL.joblib",
+                        help="predict with this classifier file (from pdm2 "
+                        "classify SCAN -o MODEL.joblib)")  # fmt: skip
+    parser.add_argument("--classifier", type=plugin("classifiers"),
+                        default="boss-ensemble", metavar="NAME",
+                        help="classifier plugin, trained on the scan or in each "
+                        "--virtual trial (pdm2 plugins lists them)")  # fmt: skip
+    parser.add_argument("--set", type=assignment, action="append",
+                        metavar="KEY=VALUE", help="a parameter of the classifier, "
+                        "e.g. window_size=12 (repeatable)")  # fmt: skip
     parser.add_argument("--window", type=number_list, default="50,180",
-                        help="part of each record read, START,STOP in µs from "
-                        "the trigger (default 50,180)")  # fmt: skip
-    parser.add_argument("--cv", type=count, default=5, help="cross-validation folds")
-    parser.add_argument("--figure", help="PNG of the confusion matrix")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--n-jobs", type=int, default=None)
+                        metavar="START,STOP",
+                        help="part of each record read, in µs from the trigger")
+    parser.add_argument("--cv", type=at_least(2), default=5,
+                        help="cross-validation folds")  # fmt: skip
+    parser.add_argument("--figure", type=output_file(*FIGURE_SUFFIXES),
+                        help="image of the confusion matrix (.png, .pdf, .svg)")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seeds the folds or trials and the classifier")
+    parser.add_argument("--n-jobs", type=int, default=None,
+                        help="folds or trials run in parallel (joblib; -1: "
+                        "every core; default: one)")  # fmt: skip
     virtual = parser.add_argument_group("virtual sensor (the paper's experiment)")
     virtual.add_argument("--virtual", action="store_true",
-                         help="simulate the records")  # fmt: skip
-    virtual.add_argument("--kind", choices=MATERIAL_SET_NAMES, default="daily")
-    virtual.add_argument("--n-per-class", type=int, default=40)
-    virtual.add_argument("--trials", type=int, default=50, help="random 3:1 splits")
+                         help="simulate the records instead of reading a scan")
+    virtual.add_argument("--kind", choices=MATERIAL_SET_NAMES, default="daily",
+                         help="the material set")  # fmt: skip
+    virtual.add_argument("--n-per-class", type=at_least(4), default=40,
+                         help="records per target")  # fmt: skip
+    virtual.add_argument("--trials", type=count, default=50,
+                         help="random stratified 3:1 train/test splits")  # fmt: skip
     parser.set_defaults(run=_classify)

@@ -4,8 +4,9 @@ paper's ranging experiment (§V-B) on the virtual sensor."""
 import warnings
 from pathlib import Path
 
+from pdm2learn.cli._args import count, nonnegative, plugin, positive
 from pdm2learn.cli._names import SCENE_NAMES
-from pdm2learn.cli._progress import Progress
+from pdm2learn.cli._progress import progress_bar, step
 
 __all__ = ["add_parsers"]
 
@@ -20,8 +21,10 @@ def _job(args):
           f"{args.object}, material carousel -> {args.output_dir}/")  # fmt: skip
     summary = run_job(
         args.output_dir, source=args.source, object=args.object,
-        records=args.records, classifier=args.classifier, seed=args.seed,
-        progress=lambda name: Progress(label=f"{name:11s}"), log=print,
+        records=args.records, classifier=args.classifier,
+        calibrator=args.calibrator, reconstructor=args.reconstructor,
+        seed=args.seed, log=print,
+        progress=lambda name, unit: progress_bar(args, f"{name:11s}", unit),
         **({"time_scale": args.time_scale} if args.source == "emulated" else {}),
     )  # fmt: skip
     print((Path(args.output_dir) / "summary.md").read_text())
@@ -49,12 +52,14 @@ def _ranging_demo(args):
     summary = []
     for modality, (target, distances) in experiments.items():
         draw = {"target": target, "distances": distances, "fs": args.fs}
-        train = make_ranging(**draw, random_state=args.seed)
-        test = make_ranging(**draw, random_state=args.seed + 1)
-        with warnings.catch_warnings():
-            # Glass gives no OA: the rectifier's notice of that is expected here.
-            warnings.filterwarnings("ignore", "Column .* has no readings", UserWarning)
-            results = ranging_experiment(train, test)
+        with step(args, f"{modality.upper()} ranging: simulating, fitting, scoring"):
+            train = make_ranging(**draw, random_state=args.seed)
+            test = make_ranging(**draw, random_state=args.seed + 1)
+            with warnings.catch_warnings():
+                # Glass gives no OA: the rectifier's notice of that is expected.
+                warnings.filterwarnings("ignore", "Column .* has no readings",
+                                        UserWarning)  # fmt: skip
+                results = ranging_experiment(train, test)
         table = results.groupby("distance").agg(
             tof_error_us=(f"tof_error_{modality}", lambda e: np.max(np.abs(e)) * 1e6),
             raw_dev_mm=(f"raw_dev_{modality}", lambda e: np.max(np.abs(e))),
@@ -91,25 +96,38 @@ def add_parsers(commands, parents):
         "calibrate, reconstruct an object, classify materials; a report folder",
     )  # fmt: skip
     demo.add_argument("--output-dir", default="demo-output",
-                      help="the report folder")  # fmt: skip
-    demo.add_argument("--source", default="emulated",
-                      help="a source that renders scenes: emulated (through the "
-                      "serial code) or virtual")  # fmt: skip
+                      help="the report folder (its earlier files are replaced)")
+    demo.add_argument("--source", type=plugin("sources"), default="emulated",
+                      metavar="NAME", help="a source that renders scenes: emulated "
+                      "(through the serial code) or virtual")  # fmt: skip
     demo.add_argument("--object", default="steel_bottle", choices=SCENE_NAMES,
-                      help="the object whose contour is scanned")  # fmt: skip
-    demo.add_argument("--records", type=int, default=20,
+                      metavar="NAME", help="the object whose contour is scanned: "
+                      f"{', '.join(SCENE_NAMES)}")  # fmt: skip
+    demo.add_argument("--records", type=count, default=20,
                       help="material records per carousel sample")  # fmt: skip
-    demo.add_argument("--classifier", default="boss", help="classifier plugin name")
-    demo.add_argument("--time-scale", type=float, default=0.0,
-                      help="emulator time factor (0: instant)")  # fmt: skip
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--classifier", type=plugin("classifiers"), default="boss",
+                      metavar="NAME", help="classifier plugin of the material "
+                      "step (pdm2 plugins)")  # fmt: skip
+    demo.add_argument("--calibrator", type=plugin("calibrators"),
+                      default="turntable", metavar="NAME",
+                      help="calibrator plugin of the calibration step; it must "
+                      "fit the turntable (pdm2 plugins)")  # fmt: skip
+    demo.add_argument("--reconstructor", type=plugin("reconstructors"),
+                      default="default", metavar="NAME",
+                      help="reconstructor plugin of the contour step "
+                      "(pdm2 plugins)")  # fmt: skip
+    demo.add_argument("--time-scale", type=nonnegative("×"), default=0.0,
+                      help="emulator time factor (0: instant, 1: real time)")
+    demo.add_argument("--seed", type=int, default=0,
+                      help="seeds the scenes' noise and the classifier")  # fmt: skip
     demo.set_defaults(run=_job)
     ranging = commands.add_parser(
         "ranging-demo", parents=parents,
         help="the paper's ranging experiment on the virtual sensor",
     )  # fmt: skip
     ranging.add_argument("--output-dir", default="demo-output", help="where figures go")
-    ranging.add_argument("--fs", type=float, default=10e6, help="sampling rate in Hz")
+    ranging.add_argument("--fs", type=positive("Hz"), default=10e6,
+                         help="sampling rate in Hz")  # fmt: skip
     ranging.add_argument("--seed", type=int, default=0,
-                         help="seed of the training draw")  # fmt: skip
+                         help="seed of the training draw (the test draw: seed + 1)")
     ranging.set_defaults(run=_ranging_demo)

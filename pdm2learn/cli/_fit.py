@@ -1,6 +1,7 @@
 """``pdm2 fit``: the ranging pipeline fitted on a labelled ranging scan."""
 
-from pdm2learn.cli._args import assignment
+from pdm2learn.cli._args import assignment, output_file, plugin
+from pdm2learn.cli._progress import step
 
 __all__ = ["add_parsers"]
 
@@ -14,13 +15,16 @@ def _fit(args):
 
     scan = load_scan(args.scan)
     try:
-        ranging = fit_ranging(scan, tof=args.tof, rectifier=args.rectifier,
-                              **dict(args.set or []))  # fmt: skip
         shots, waveforms = select(scan, ("ranging",), "A ranging fit")
+        with step(args, f"fitting {args.tof} + {args.rectifier} on {len(shots)} "
+                  "ranging shots"):  # fmt: skip
+            ranging = fit_ranging(scan, tof=args.tof, rectifier=args.rectifier,
+                                  **dict(args.set or []))  # fmt: skip
     finally:
         scan.file.close()
     distance = shots["distance"].to_numpy()
-    deviation = ranging.transform(waveforms)[:, :2] - distance[:, None]
+    with step(args, "ranging the training shots again"):
+        deviation = ranging.transform(waveforms)[:, :2] - distance[:, None]
     grid = np.unique(distance[np.isfinite(distance)])
     print(f"ranging fitted on {len(shots)} shots at {grid.size} distances "
           f"({grid.min():g}–{grid.max():g} mm) of {args.scan}")  # fmt: skip
@@ -44,11 +48,15 @@ def add_parsers(commands, parents):
         help="fit the ranging pipeline on a ranging scan (pdm2 scan --plan ranging)",
     )  # fmt: skip
     parser.add_argument("scan", help="the ranging scan file (.h5)")
-    parser.add_argument("-o", "--output", required=True, help="model file (.joblib)")
-    parser.add_argument("--tof", default="cross-correlation",
-                        help="ToF plugin name (pdm2 plugins)")  # fmt: skip
-    parser.add_argument("--rectifier", default="polynomial",
-                        help="rectifier plugin name (pdm2 plugins)")  # fmt: skip
+    parser.add_argument("-o", "--output", required=True,
+                        type=output_file(".joblib"),
+                        help="model file to write (.joblib)")  # fmt: skip
+    parser.add_argument("--tof", type=plugin("tof"), default="cross-correlation",
+                        metavar="NAME",
+                        help="ToF estimator plugin (pdm2 plugins lists them)")
+    parser.add_argument("--rectifier", type=plugin("rectifiers"),
+                        default="polynomial", metavar="NAME",
+                        help="rectifier plugin (pdm2 plugins lists them)")  # fmt: skip
     parser.add_argument("--set", type=assignment, action="append",
                         metavar="KEY=VALUE", help="a step parameter, e.g. "
                         "tof__false_alarm=1e-5 (repeatable)")  # fmt: skip

@@ -20,7 +20,8 @@ from pdm2learn.cli._args import UsageError
 
 __all__ = ["build_parser", "main"]
 
-# In the order `pdm2 --help` lists them.
+# The subcommand modules, in the order `pdm2 --help` lists them; each adds its
+# parsers with `add_parsers(commands, parents)`.
 _COMMANDS = (
     _demo,
     _scan,
@@ -35,6 +36,44 @@ _COMMANDS = (
 
 _DEBUG_HELP = "show the traceback of an error (also PDM2_DEBUG=1)"
 
+OK, FAILED, USAGE, INTERRUPTED, BROKEN_PIPE = 0, 1, 2, 130, 141
+
+_EPILOG = """\
+exit status:
+  0    success
+  1    the command failed (a bad file, a device error, a failed step)
+  2    usage error: a bad option or value, refused before any work
+  130  interrupted (Ctrl-C); a scan keeps every shot it completed
+  141  the reader of the output went away (e.g. pdm2 plugins | head)
+
+Results go to stdout. Progress goes to stderr: a bar redrawn in place on a
+terminal, one line per tenth of the work in a log or pipe; --quiet hides it.
+Errors are one line on stderr naming the bad value and the fix; --debug (or
+PDM2_DEBUG=1) shows the traceback instead.
+"""
+_COMMAND_EPILOG = ("exit status: 0 success, 1 failed, 2 usage error, 130 interrupted "
+                   "(pdm2 --help says more)")  # fmt: skip
+
+
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows each option's default, where there is one worth showing.
+
+    ``None`` and ``False`` (an option not given, a flag off) say nothing, and a
+    help text that states its default itself (``%(default)s``) is left alone.
+    """
+
+    def _get_help_string(self, action):
+        if action.default in (None, False):
+            return action.help
+        if isinstance(action.default, float) and "%(default)" not in action.help:
+            # 1e+07 rather than 10000000.0
+            return f"{action.help} (default: {action.default:g})"
+        return super()._get_help_string(action)
+
+
+class _EpilogFormatter(HelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Keeps the line breaks of ``pdm2 --help``'s epilog."""
+
 
 def build_parser():
     """The argument parser of ``pdm2`` (exposed for documentation and tests).
@@ -43,8 +82,10 @@ def build_parser():
     it runs.
     """
     parser = argparse.ArgumentParser(
-        prog="pdm2", description="PDM² fingertip sensing: ranging, materials, scanning."
-    )
+        prog="pdm2",
+        description="PDM² fingertip sensing: ranging, materials, scanning.",
+        epilog=_EPILOG, formatter_class=_EpilogFormatter,
+    )  # fmt: skip
     parser.add_argument(
         "--version", action="version", version=f"%(prog)s {__version__}"
     )
@@ -55,10 +96,15 @@ def build_parser():
     common.add_argument(
         "--debug", action="store_true", default=argparse.SUPPRESS, help=_DEBUG_HELP
     )
-    commands = parser.add_subparsers(dest="command", required=True)
+    common.add_argument("-q", "--quiet", action="store_true",
+                        help="no progress on stderr (results and errors still)")
+    commands = parser.add_subparsers(dest="command", required=True,
+                                     metavar="COMMAND")  # fmt: skip
     for module in _COMMANDS:
         module.add_parsers(commands, [common])
     for command in commands.choices.values():
+        command.formatter_class = HelpFormatter
+        command.epilog = _COMMAND_EPILOG
         command.set_defaults(command_parser=command)
     return parser
 
@@ -97,33 +143,45 @@ def main(argv=None):
     Returns
     -------
     status : int
-        0 on success, 1 on an error, 2 on a usage error, 130 when interrupted.
+        0 on success, 1 on an error, 2 on a usage error, 130 when interrupted
+        (Ctrl-C), 141 when the reader of stdout went away (a closed pipe).
         Errors are printed as one line ``pdm2 COMMAND: error: ...`` on stderr;
         with ``--debug`` (or ``PDM2_DEBUG=1``) they are raised instead.
     """
-    args = build_parser().parse_args(argv)
-    prog = args.command_parser.prog
+    args, extra = build_parser().parse_known_args(argv)
+    parser = args.command_parser
+    if extra:
+        # Reported by the subcommand, whose usage lists the options it has.
+        parser.error(f"unrecognized arguments: {' '.join(extra)} (pdm2 "
+                     f"{args.command} --help lists its options)")  # fmt: skip
     try:
         return args.run(args)
     except UsageError as exc:
         if _debugging(args):
             raise
-        args.command_parser.print_usage(sys.stderr)
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return 2
+        parser.print_usage(sys.stderr)
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return USAGE
     except KeyboardInterrupt:
         if _debugging(args):
             raise
-        print(f"\n{prog}: interrupted", file=sys.stderr)
-        return 130
+        print(f"\n{parser.prog}: interrupted", file=sys.stderr)
+        return INTERRUPTED
+    except BrokenPipeError:
+        # The reader (`| head`) has all it wanted: stop quietly. Python would
+        # report the pipe again when it flushes stdout at exit; point stdout
+        # at /dev/null so that flush has nowhere to fail.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return BROKEN_PIPE
     except Exception as exc:
         if _debugging(args):
             raise
         if _expected(exc):
-            print(f"{prog}: error: {_one_line(exc)}", file=sys.stderr)
+            print(f"{parser.prog}: error: {_one_line(exc)}", file=sys.stderr)
         else:
-            print(f"{prog}: internal error: {type(exc).__name__}: {_one_line(exc)}\n"
-                  "This is a bug in pdm2learn: please report it with the traceback "
-                  f"that `pdm2 --debug {args.command} ...` prints.",
-                  file=sys.stderr)  # fmt: skip
-        return 1
+            print(f"{parser.prog}: internal error: {type(exc).__name__}: "
+                  f"{_one_line(exc)}\nThis is a bug in pdm2learn: please report it "
+                  f"with the traceback that `pdm2 --debug {args.command} ...` "
+                  "prints.", file=sys.stderr)  # fmt: skip
+        return FAILED

@@ -3,9 +3,17 @@
 
 from pathlib import Path
 
-from pdm2learn.cli._args import UsageError
+from pdm2learn.cli._args import (
+    FIGURE_SUFFIXES,
+    UsageError,
+    assignment,
+    output_file,
+    plugin,
+    positive,
+)
 from pdm2learn.cli._calibrate import calibrated_rig
 from pdm2learn.cli._names import OBJECT_NAMES
+from pdm2learn.cli._progress import progress_bar, step
 
 __all__ = ["add_parsers"]
 
@@ -23,10 +31,13 @@ def _virtual(args):
     from pdm2learn.experiments import reconstruct_object
     from pdm2learn.reconstruction import Reconstructor
 
-    ranging, run = calibrated_rig(args.fs, args.seed)
-    result = reconstruct_object(
-        args.object, ranging, run.calibrator, fs=args.fs, random_state=args.seed + 2
-    )
+    if args.reconstructor != "default" or args.set:
+        raise UsageError("--virtual runs the paper's reconstruction; drop "
+                         "--reconstructor and --set")  # fmt: skip
+    ranging, run = calibrated_rig(args)
+    with step(args, f"scanning and reconstructing the {args.object}"):
+        result = reconstruct_object(args.object, ranging, run.calibrator,
+                                    fs=args.fs, random_state=args.seed + 2)  # fmt: skip
     _print_errors(result)
     if args.output:
         path = Reconstructor(run.calibrator).export(result.points, args.output)
@@ -43,8 +54,6 @@ def _reconstruct(args):
             "-o POINTS (.ply or .csv) (or --virtual --object NAME)"
         )
     output = Path(args.output)
-    if output.suffix.lower() not in (".ply", ".csv"):
-        raise UsageError(f"-o must end in .ply or .csv, got {args.output!r}")
     from pdm2learn.calibration import load_calibration
     from pdm2learn.datasets import load_scan
     from pdm2learn.workflow import load_model, reconstruct
@@ -54,7 +63,10 @@ def _reconstruct(args):
     calibrator = load_calibration(args.calibration)
     scan = load_scan(args.scan)
     try:
-        result = reconstruct(scan, ranging, calibrator)
+        result = reconstruct(
+            scan, ranging, calibrator, reconstructor=args.reconstructor,
+            progress=progress_bar(args, "ranging", "shots"), **dict(args.set or []),
+        )  # fmt: skip
     finally:
         scan.file.close()
     counts = result.points["modality"].value_counts()
@@ -77,15 +89,29 @@ def add_parsers(commands, parents):
         "(pdm2 scan --plan object)",
     )  # fmt: skip
     parser.add_argument("scan", nargs="?", help="the object scan file (.h5)")
-    parser.add_argument("--ranging", help="ranging model file (pdm2 fit)")
-    parser.add_argument("--calibration", help="calibration file (pdm2 calibrate)")
-    parser.add_argument("-o", "--output", help="points to write (.ply or .csv)")
-    parser.add_argument("--figure", help="PNG of the contours (default: beside -o)")
+    parser.add_argument("--ranging", metavar="MODEL.joblib",
+                        help="ranging model file (pdm2 fit)")  # fmt: skip
+    parser.add_argument("--calibration", metavar="rig.json",
+                        help="calibration file (pdm2 calibrate)")  # fmt: skip
+    parser.add_argument("-o", "--output", type=output_file(".ply", ".csv"),
+                        help="points to write (.ply or .csv)")  # fmt: skip
+    parser.add_argument("--figure", type=output_file(*FIGURE_SUFFIXES),
+                        help="image of the contours (default: beside -o, .png)")
+    parser.add_argument("--reconstructor", type=plugin("reconstructors"),
+                        default="default", metavar="NAME",
+                        help="reconstructor plugin (pdm2 plugins lists them)")
+    parser.add_argument("--set", type=assignment, action="append",
+                        metavar="KEY=VALUE", help="a parameter of the "
+                        'reconstructor, e.g. modalities=[\"us\"] (repeatable)')
     virtual = parser.add_argument_group("virtual scanner")
     virtual.add_argument("--virtual", action="store_true",
                          help="calibrate and scan the simulated rig")  # fmt: skip
-    virtual.add_argument("--object", default="aluminium_block",
-                         choices=OBJECT_NAMES)  # fmt: skip
-    virtual.add_argument("--fs", type=float, default=10e6, help="sampling rate in Hz")
-    virtual.add_argument("--seed", type=int, default=0, help="random seed")
+    virtual.add_argument("--object", default="aluminium_block", metavar="NAME",
+                         choices=OBJECT_NAMES, help="the object scanned: "
+                         f"{', '.join(OBJECT_NAMES)}")  # fmt: skip
+    virtual.add_argument("--fs", type=positive("Hz"), default=10e6,
+                         help="sampling rate in Hz")  # fmt: skip
+    virtual.add_argument("--seed", type=int, default=0,
+                         help="seed of the ranging draw (rig run: seed + 1, "
+                         "object scan: seed + 2)")  # fmt: skip
     parser.set_defaults(run=_reconstruct)

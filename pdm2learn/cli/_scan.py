@@ -12,11 +12,14 @@ from pdm2learn.cli._args import (
     count,
     feedrate,
     json_object,
+    nonnegative,
     number_list,
+    output_file,
+    plugin,
     positive,
 )
 from pdm2learn.cli._names import PLAN_NAMES, SCENE_NAMES
-from pdm2learn.cli._progress import Progress
+from pdm2learn.cli._progress import progress_bar
 
 __all__ = ["add_parsers"]
 
@@ -107,12 +110,45 @@ def _source(args):
     return cls(**options, **_settings(args))
 
 
-def _kept(output):
-    """What an interrupted scan left behind, truthfully."""
-    if Path(output).exists():
-        return (f"{output} holds every shot completed; continue with the same "
-                "command and --resume.")  # fmt: skip
-    return f"no shot was recorded; {output} was not created."
+def _shots_in(output):
+    """Shots a scan file holds (its intact ones), or None if it cannot be read."""
+    import warnings
+
+    from pdm2learn.datasets import load_scan
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # salvage's notice of dropped shots
+            scan = load_scan(output, salvage=True)
+    except (OSError, ValueError, RuntimeError):
+        return None
+    try:
+        return len(scan.shots)
+    finally:
+        scan.file.close()
+
+
+def _kept(output, total=None):
+    """What a stopped scan left behind, truthfully (looked up in the file)."""
+    if not Path(output).exists():
+        return f"no shot was recorded; {output} was not created."
+    n = _shots_in(output)
+    if n is None:
+        return (f"{output} exists but cannot be read as a scan file; check it with "
+                "pdm2learn.datasets.load_scan before scanning into it again.")
+    if n == 0:
+        return f"{output} holds no shot; delete it and run the command again."
+    of = f" of {total}" if total else ""
+    return (f"{output} holds {n}{of} shots, every one completed; continue with "
+            "the same command and --resume.")  # fmt: skip
+
+
+def _exists(output):
+    """Why a scan into an existing file was not started, and what to do."""
+    n = _shots_in(output)
+    held = f" ({n} shots)" if n else ""
+    return (f"{output} exists{held}; add --resume to continue it with the same "
+            "options, or choose another -o.")  # fmt: skip
 
 
 def _scan(args):
@@ -130,25 +166,37 @@ def _scan(args):
             )
     if args.plan is None and not (args.plan_file or args.replay):
         args.plan = "object"
+    if args.salvage and not args.resume:
+        raise UsageError("--salvage rewrites a damaged file to resume it: give "
+                         "--resume too")  # fmt: skip
+    if Path(args.output).exists() and not args.resume:
+        # Before the ports are opened and the rig homed.
+        print(f"scan not started: {_exists(args.output)}", file=sys.stderr)
+        return 1
     from pdm2learn.datasets import ScanFileInUse
     from pdm2learn.hardware import RigError
 
     source = _source(args)
+    total = None
     try:
         plan = _plan(args, source)
         total = source.scanner().n_shots(plan)
-        print(f"{plan!r} on the {args.source} source: {total} shots -> {args.output}",
-              file=sys.stderr)  # fmt: skip
+        if not args.quiet:
+            print(f"{plan!r} on the {args.source} source: {total} shots -> "
+                  f"{args.output}", file=sys.stderr)  # fmt: skip
         summary = source.acquire(plan, args.output, resume=args.resume,
                                  salvage=args.salvage,
-                                 progress=Progress(label=plan.name))  # fmt: skip
+                                 progress=progress_bar(args, plan.name))  # fmt: skip
     except KeyboardInterrupt:
-        print(f"\ninterrupted; {_kept(args.output)}", file=sys.stderr)
+        print(f"\ninterrupted; {_kept(args.output, total)}", file=sys.stderr)
         return 130
     except RigError as exc:
-        print(f"\nscan stopped: {exc}\n{_kept(args.output)}", file=sys.stderr)
+        print(f"\nscan stopped: {exc}\n{_kept(args.output, total)}", file=sys.stderr)
         return 1
-    except (FileExistsError, ScanFileInUse, ValueError) as exc:
+    except FileExistsError:  # created by another program since the check above
+        print(f"\nscan not started: {_exists(args.output)}", file=sys.stderr)
+        return 1
+    except (ScanFileInUse, ValueError) as exc:
         # The file was refused before anything was written to it: the message
         # says why and what to do; the file is as it was.
         print(f"\nscan not started: {exc}", file=sys.stderr)
@@ -166,6 +214,11 @@ _CHATTY = ("sensor_frame", "sensor_pose")  # logged with --verbose only
 def _emulate(args):
     from pdm2learn.hardware import Faults, RigEmulator
 
+    fields = list(Faults.__dataclass_fields__)
+    unknown = sorted(set(args.faults) - set(fields))
+    if unknown:
+        raise UsageError(f"--faults has no {', '.join(map(repr, unknown))}; the "
+                         f"faults are {', '.join(fields)}")  # fmt: skip
     faults = Faults(**args.faults)
     rig = RigEmulator(args.flavour, scene=args.object, faults=faults,
                       time_scale=args.time_scale, resend_ok=args.resend_ok,
@@ -194,21 +247,25 @@ def _add_scan(commands, parents):
         "HDF5 file",
     )  # fmt: skip
     src = p.add_argument_group("source")
-    src.add_argument("--source", help="source plugin: serial (the default with "
-                     "ports), emulated, virtual, replay or a third party's "
-                     "(pdm2 plugins)")  # fmt: skip
+    src.add_argument("--source", type=plugin("sources"), metavar="NAME",
+                     help="source plugin: serial (the default with ports), "
+                     "emulated, virtual, replay or a third party's (pdm2 "
+                     "plugins)")  # fmt: skip
     src.add_argument("--emulate", action="store_true", help="same as --source emulated")
-    src.add_argument("--object", choices=SCENE_NAMES,
+    src.add_argument("--object", choices=SCENE_NAMES, metavar="NAME",
                      help="the scene of the emulated or virtual rig (default: the "
                      "plan's: ranging_target, materials, calibration_rig, "
-                     "steel_bottle, copper_wire, angled_block)")  # fmt: skip
+                     "steel_bottle, copper_wire, angled_block); one of "
+                     f"{', '.join(SCENE_NAMES)}")  # fmt: skip
     src.add_argument("--seed", type=int, default=0, help="seed of a simulated scene")
-    src.add_argument("--flavour", choices=("stock", "marlin2"), default="stock")
-    src.add_argument("--time-scale", type=float, default=0.0,
+    src.add_argument("--flavour", choices=("stock", "marlin2"), default="stock",
+                     help="firmware the emulated motion board speaks")  # fmt: skip
+    src.add_argument("--time-scale", type=nonnegative("×"), default=0.0,
                      help="emulator time factor (0: instant, 1: real time)")
     src.add_argument("--motion", metavar="PORT", help="printer board serial port")
     src.add_argument("--sensor", metavar="PORT", help="sensor controller serial port")
-    src.add_argument("--baudrate", type=int, default=250000)
+    src.add_argument("--baudrate", type=count, default=250000,
+                     help="baud rate of the printer board")  # fmt: skip
     src.add_argument("--turntable", type=json_object, default='{"wiring": "extruder"}',
                      help="turntable wiring, JSON (docs/hardware.md)")  # fmt: skip
     src.add_argument("--replay", metavar="FILE", help="scan file the replay plays")
@@ -217,11 +274,13 @@ def _add_scan(commands, parents):
                      help="an option of the source (repeatable)")  # fmt: skip
     plan = p.add_argument_group("plan (docs/shots.md; defaults follow the paper)")
     plan.add_argument("--plan", choices=PLAN_NAMES,
-                      help="the experiment (default object)")  # fmt: skip
-    plan.add_argument("--plan-file", help="a ScanPlan JSON file (overrides --plan)")
+                      help="the experiment (default: object)")  # fmt: skip
+    plan.add_argument("--plan-file", metavar="FILE",
+                      help="a ScanPlan JSON file (overrides --plan)")  # fmt: skip
     plan.add_argument("--distances", type=number_list, default=None,
                       help="ranging: distances in mm (default 6:18.5:0.5)")  # fmt: skip
     plan.add_argument("--labels", type=lambda t: t.split(","), default=None,
+                      metavar="NAME,NAME,...",
                       help="materials: target names, in sector order")  # fmt: skip
     plan.add_argument("--records", type=count, default=40,
                       help="materials: records per target")  # fmt: skip
@@ -232,6 +291,7 @@ def _add_scan(commands, parents):
                       "calibration edge frames: 0,180; angle: -30:32.5:2.5; "
                       "materials: one per target)")  # fmt: skip
     plan.add_argument("--heights", "--z", type=number_list, default="20",
+                      metavar="MM",
                       help="object, raster, rotary: heights in mm")  # fmt: skip
     plan.add_argument("--radius", type=positive("mm"), default=None,
                       help="object: nominal radius in mm (default: the scene's, "
@@ -246,14 +306,23 @@ def _add_scan(commands, parents):
     plan.add_argument("--y", type=float, default=140.0,
                       help="raster, rotary: stage y in mm")  # fmt: skip
     acq = p.add_argument_group("acquisition")
-    acq.add_argument("--fs", type=float, default=10e6, help="sample rate in Hz")
-    acq.add_argument("--n-samples", type=int, default=3200)
-    acq.add_argument("--n-average", type=int, default=1)
-    acq.add_argument("--shots-per-point", type=int, default=1)
-    acq.add_argument("--feedrate", type=feedrate, default=50.0, help="mm/s")
-    acq.add_argument("--no-home", action="store_true")
-    p.add_argument("-o", "--output", required=True, help="scan file (.h5)")
-    p.add_argument("--resume", action="store_true", help="continue an existing file")
+    acq.add_argument("--fs", type=positive("Hz"), default=10e6,
+                     help="sample rate in Hz")  # fmt: skip
+    acq.add_argument("--n-samples", type=count, default=3200,
+                     help="samples per waveform")  # fmt: skip
+    acq.add_argument("--n-average", type=count, default=1,
+                     help="shots the digitiser averages per waveform")  # fmt: skip
+    acq.add_argument("--shots-per-point", type=count, default=1,
+                     help="waveforms recorded at each plan point")  # fmt: skip
+    acq.add_argument("--feedrate", type=feedrate, default=50.0,
+                     help="stage speed in mm/s")  # fmt: skip
+    acq.add_argument("--no-home", action="store_true",
+                     help="do not home the stage (G28) before the scan")  # fmt: skip
+    p.add_argument("-o", "--output", required=True, type=output_file(".h5", ".hdf5"),
+                   help="scan file to write (.h5)")  # fmt: skip
+    p.add_argument("--resume", action="store_true",
+                   help="continue an existing file with the options it was "
+                   "started with")  # fmt: skip
     p.add_argument("--salvage", action="store_true",
                    help="with --resume: rewrite a damaged file with its intact "
                    "shots and record the lost ones again")  # fmt: skip
@@ -267,13 +336,20 @@ def _add_emulate(commands, parents):
         help="serve an emulated rig on pseudo-terminals until stopped",
     )
     p.add_argument("--object", choices=SCENE_NAMES, default="steel_bottle",
-                   help="what stands on the emulated turntable")  # fmt: skip
-    p.add_argument("--flavour", choices=("stock", "marlin2"), default="stock")
-    p.add_argument("--resend-ok", choices=("always", "never"), default=None)
-    p.add_argument("--time-scale", type=float, default=1.0)
+                   metavar="NAME", help="what stands on the emulated turntable: "
+                   f"{', '.join(SCENE_NAMES)}")  # fmt: skip
+    p.add_argument("--flavour", choices=("stock", "marlin2"), default="stock",
+                   help="firmware the emulated motion board speaks")  # fmt: skip
+    p.add_argument("--resend-ok", choices=("always", "never"), default=None,
+                   help="whether the board sends ok after a resend request "
+                   "(default: as the flavour does)")  # fmt: skip
+    p.add_argument("--time-scale", type=nonnegative("×"), default=1.0,
+                   help="emulator time factor (0: instant, 1: real time)")  # fmt: skip
     p.add_argument("--faults", type=json_object, default="{}",
-                   help='faults as JSON, e.g. \'{"corrupt_rx": 0.01}\'')  # fmt: skip
-    p.add_argument("--seed", type=int, default=0)
+                   help='faults as JSON, e.g. \'{"corrupt_rx": 0.01}\' '
+                   "(docs/hardware.md)")  # fmt: skip
+    p.add_argument("--seed", type=int, default=0,
+                   help="seeds the scene's noise and the faults")  # fmt: skip
     p.add_argument("-v", "--verbose", action="store_true", help="log frames too")
     p.set_defaults(run=_emulate)
 

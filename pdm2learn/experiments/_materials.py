@@ -27,6 +27,7 @@ def material_experiment(
     classifier=None,
     n_jobs=None,
     random_state=None,
+    progress=None,
 ):
     """Repeated random 3:1 train/test splits, averaged confusion matrix.
 
@@ -51,6 +52,8 @@ def material_experiment(
         Trials run in parallel (joblib; ``None`` means 1).
     random_state : int or None, default=None
         Seeds the splits (and the default classifier).
+    progress : callable or None, default=None
+        Called as ``progress(done, n_trials)`` as each trial ends.
 
     Returns
     -------
@@ -71,9 +74,14 @@ def material_experiment(
     splits = StratifiedShuffleSplit(
         n_splits=int(n_trials), test_size=test_size, random_state=random_state
     ).split(np.zeros(y.size), y)
-    results = Parallel(n_jobs=n_jobs)(
+    trials = Parallel(n_jobs=n_jobs, return_as="generator")(
         delayed(_trial)(classifier, X, y, train, test, labels) for train, test in splits
     )
+    results = []
+    for result in trials:
+        results.append(result)
+        if progress is not None:
+            progress(len(results), int(n_trials))
     matrices, accuracies = zip(*results, strict=True)
     accuracies = np.array(accuracies)
     return Bunch(

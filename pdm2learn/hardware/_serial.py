@@ -60,7 +60,7 @@ def read_available(ser, deadline):
     except _PORT_ERRORS as exc:
         raise RigDisconnected(
             f"serial port {ser.name!r} failed: {exc}. Check the cable and power, "
-            "then reconnect (a scan resumes with acquire(..., resume=True))."
+            "then reconnect and resume the scan."
         ) from exc
 
 

@@ -2,13 +2,14 @@
 
 from sklearn.utils import Bunch
 
-from pdm2learn.calibration import TurntableCalibrator, center_points, raw_points
+from pdm2learn.calibration import center_points, raw_points
+from pdm2learn.workflow._choose import choose
 from pdm2learn.workflow._scans import as_scan, check_same_rate, select
 
 __all__ = ["calibrate"]
 
 
-def calibrate(scan, ranging, threshold=0.5, calibrator=None):
+def calibrate(scan, ranging, threshold=0.5, calibrator="turntable", **params):
     """Beam direction, turntable axis and centre from a calibration scan.
 
     The paper's chain: the ``tip`` and ``edge`` shots (``ScanPlan.calibration``)
@@ -25,8 +26,12 @@ def calibrate(scan, ranging, threshold=0.5, calibrator=None):
         A fitted ranging pipeline (:func:`fit_ranging`) at the scan's rate.
     threshold : float, default=0.5
         Fraction of a group's peak OA amplitude a shot needs to count.
-    calibrator : TurntableCalibrator or None, default=None
-        Unfitted calibrator to fit (``None``: ``TurntableCalibrator()``).
+    calibrator : str or estimator, default="turntable"
+        A plugin name of the ``calibrators`` stage (``pdm2 plugins``:
+        ``"turntable"`` fits ``v``, ``n`` and ``X_R``; ``"beam"`` only ``v``,
+        the manipulator case), or an unfitted calibrator (cloned).
+    **params
+        Parameters of the calibrator, e.g. ``refine=False``.
 
     Returns
     -------
@@ -54,5 +59,5 @@ def calibrate(scan, ranging, threshold=0.5, calibrator=None):
                 f"the filament in too few shots); check the {kind} positions of "
                 "the plan against a preview scan, or widen its rasters."
             )
-    fitted = (TurntableCalibrator() if calibrator is None else calibrator).fit(points)
+    fitted = choose("calibrators", calibrator, **params).fit(points)
     return Bunch(calibrator=fitted, points=points, raw=raw)

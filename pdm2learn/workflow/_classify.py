@@ -1,24 +1,24 @@
 """Training and applying a material classifier on recorded material scans (§V-C)."""
 
-import inspect
-
 import numpy as np
 import pandas as pd
+from joblib import Parallel, delayed
 from sklearn.base import clone
 from sklearn.metrics import confusion_matrix
-from sklearn.model_selection import StratifiedKFold, cross_val_predict
+from sklearn.model_selection import StratifiedKFold
 from sklearn.pipeline import Pipeline
 from sklearn.utils import Bunch
 
-from pdm2learn.plugins import load
 from pdm2learn.preprocessing import TimeWindow
+from pdm2learn.workflow._choose import choose
 from pdm2learn.workflow._scans import as_scan, check_same_rate, select
 
 __all__ = ["predict_materials", "train_classifier"]
 
 
 def train_classifier(scan, classifier="boss-ensemble", window=(50e-6, 180e-6),
-                     cv=5, n_jobs=None, random_state=None, **params):  # fmt: skip
+                     cv=5, n_jobs=None, random_state=None, progress=None,
+                     **params):  # fmt: skip
     """Cross-validate and fit a classifier on the ``material`` shots of a scan.
 
     The classes are the shots' ``label`` (``ScanPlan.materials``). The model
@@ -30,8 +30,9 @@ def train_classifier(scan, classifier="boss-ensemble", window=(50e-6, 180e-6),
     ----------
     scan : str, Path or Bunch
         A scan file, ``load_scan(path)`` or ``make_materials(...)``.
-    classifier : str, default="boss-ensemble"
-        Entry-point name in ``pdm2learn.classifiers`` (``pdm2 plugins``).
+    classifier : str or estimator, default="boss-ensemble"
+        A plugin name of the ``classifiers`` stage (``pdm2 plugins``), or an
+        unfitted classifier (cloned).
     window : (float, float) or None, default=(50e-6, 180e-6)
         Part of each record kept, in s from the trigger; ``None`` keeps all
         (records already cut, as ``make_materials`` gives them).
@@ -40,7 +41,10 @@ def train_classifier(scan, classifier="boss-ensemble", window=(50e-6, 180e-6),
     n_jobs : int or None, default=None
         Folds fitted in parallel (joblib).
     random_state : int or None, default=None
-        Seeds the folds and the classifier.
+        Seeds the folds, and the classifier when it is chosen by name.
+    progress : callable or None, default=None
+        Called as ``progress(done, total)`` after each fold and after the
+        final fit (``total`` is ``cv + 1``).
     **params
         Parameters of the classifier.
 
@@ -68,23 +72,40 @@ def train_classifier(scan, classifier="boss-ensemble", window=(50e-6, 180e-6),
             f"{classes[counts.argmin()]!r} has {counts.min()}. Record more, or "
             "lower cv."
         )
-    chosen = load("classifiers", classifier)
-    if "random_state" in inspect.signature(chosen).parameters:
-        params.setdefault("random_state", random_state)
-    steps = [("classifier", chosen(**params))]
+    chosen = choose("classifiers", classifier, random_state=random_state, **params)
+    steps = [("classifier", chosen)]
     if window is not None:
         steps.insert(0, ("window", TimeWindow(float(scan.fs), *window)))
     model = Pipeline(steps)
     folds = StratifiedKFold(cv, shuffle=True, random_state=random_state)
-    predicted = cross_val_predict(clone(model), waveforms, y, cv=folds, n_jobs=n_jobs)
+    tested, guesses = [], []
+    # Fold by fold (rather than cross_val_predict) so progress can follow them.
+    done = Parallel(n_jobs=n_jobs, return_as="generator")(
+        delayed(_fold)(model, waveforms, y, train, test)
+        for train, test in folds.split(waveforms, y)
+    )
+    for k, (test, guess) in enumerate(done, start=1):
+        tested.append(test)
+        guesses.append(guess)
+        if progress is not None:
+            progress(k, cv + 1)
+    predicted = np.concatenate(guesses)[np.argsort(np.concatenate(tested))]
+    model.fit(waveforms, y)
+    if progress is not None:
+        progress(cv + 1, cv + 1)
     return Bunch(
-        model=model.fit(waveforms, y),
+        model=model,
         labels=classes,
         predicted=predicted,
         accuracy=float(np.mean(predicted == y)),
         confusion=confusion_matrix(y, predicted, labels=classes, normalize="true"),
         shots=shots,
     )
+
+
+def _fold(model, X, y, train, test):
+    """One cross-validation fold: the test indices and their predictions."""
+    return test, clone(model).fit(X[train], y[train]).predict(X[test])
 
 
 def predict_materials(scan, model):

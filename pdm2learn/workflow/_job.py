@@ -8,10 +8,11 @@ from pathlib import Path
 import numpy as np
 from sklearn.utils import Bunch
 
-from pdm2learn.calibration import save_calibration
+from pdm2learn.calibration import TurntableCalibrator, save_calibration
 from pdm2learn.hardware import ScanPlan
 from pdm2learn.workflow._artifacts import save_model
 from pdm2learn.workflow._calibrate import calibrate
+from pdm2learn.workflow._choose import choose
 from pdm2learn.workflow._classify import predict_materials, train_classifier
 from pdm2learn.workflow._ranging import fit_ranging
 from pdm2learn.workflow._reconstruct import reconstruct
@@ -45,8 +46,8 @@ def _angle(a, b):
 
 
 def run_job(folder, *, source="emulated", object="steel_bottle", records=20,
-            classifier="boss", seed=0, progress=None, log=print,
-            **source_options):  # fmt: skip
+            classifier="boss", calibrator="turntable", reconstructor="default",
+            seed=0, progress=None, log=print, **source_options):  # fmt: skip
     """Record and process the paper's experiments on a rig with a scene.
 
     Four scans, each of its own scene: a ranging sweep of a flat aluminium
@@ -72,13 +73,21 @@ def run_job(folder, *, source="emulated", object="steel_bottle", records=20,
         The scene scanned for its contour.
     records : int, default=20
         Material records per carousel sample.
-    classifier : str, default="boss"
-        Classifier plugin of the material step.
+    classifier : str or estimator, default="boss"
+        The material step's classifier: a plugin name of the ``classifiers``
+        stage or an unfitted classifier (see :func:`train_classifier`).
+    calibrator : str or estimator, default="turntable"
+        The calibration step's calibrator (see :func:`calibrate`); it must
+        fit the turntable (``v_``, ``n_``, ``center_``) for the contour step.
+    reconstructor : str or estimator, default="default"
+        The contour step's reconstructor (see :func:`reconstruct`).
     seed : int, default=0
         Seeds the scenes' noise and the classifier.
     progress : callable or None
-        ``progress(label)`` returns the ``progress(done, total)`` callback of
-        one scan (e.g. a progress bar).
+        ``progress(label, unit)`` returns the ``progress(done, total)``
+        callback of one long step (e.g. a progress bar): each scan counts
+        ``"shots"``, the contour step the ``"shots"`` it ranges and the
+        classifier's cross-validation its ``"folds"``.
     log : callable, default=print
         Receives one line per step.
     **source_options
@@ -98,6 +107,14 @@ def run_job(folder, *, source="emulated", object="steel_bottle", records=20,
             f"The job needs a source that renders scenes; {source!r} has "
             f"capabilities {sorted(source_class.capabilities)}. Use 'emulated'."
         )
+    # Refused before the scans, not after them: rig.json holds a turntable.
+    calibrator = choose("calibrators", calibrator)
+    if not isinstance(calibrator, TurntableCalibrator):
+        raise ValueError(
+            f"The job calibrates the turntable for its contour and writes rig.json; "
+            f"{type(calibrator).__name__} is not a TurntableCalibrator. Use "
+            "calibrator='turntable' (or a subclass of TurntableCalibrator)."
+        )
     folder = Path(folder)
     for sub in ("scans", "models"):
         (folder / sub).mkdir(parents=True, exist_ok=True)
@@ -116,7 +133,7 @@ def run_job(folder, *, source="emulated", object="steel_bottle", records=20,
         started = time.monotonic()
         with source_class(scene=scene, seed=seed + k, shots_per_point=repeats,
                           **source_options) as rig:  # fmt: skip
-            rig.acquire(plan, path, progress=progress(name) if progress else None)
+            rig.acquire(plan, path, progress=_bar(progress, name, "shots"))
         seconds[name] = time.monotonic() - started
         scans[name] = as_scan(path)
         log(f"{name}: {len(scans[name].shots)} shots of {scene} in {path} "
@@ -141,7 +158,7 @@ def run_job(folder, *, source="emulated", object="steel_bottle", records=20,
     log("ranging: max |deviation| " + ", ".join(
         f"{m.upper()} {r['max_dev_mm']:.3f} mm" for m, r in summary["ranging"].items()))
 
-    calibrated = calibrate(scans["calibration"], ranging)
+    calibrated = calibrate(scans["calibration"], ranging, calibrator=calibrator)
     cal = calibrated.calibrator
     save_calibration(cal, folder / "rig.json",
                      scan=str(folder / "scans" / "calibration.h5"))  # fmt: skip
@@ -164,7 +181,8 @@ def run_job(folder, *, source="emulated", object="steel_bottle", records=20,
         f"{c['center_error_along_beam_mm']:+.3f} mm along it (the ranging's zero) "
         "from the truth")  # fmt: skip
 
-    contour = reconstruct(scans["object"], ranging, cal)
+    contour = reconstruct(scans["object"], ranging, cal, reconstructor=reconstructor,
+                          progress=_bar(progress, "contour", "shots"))  # fmt: skip
     contour.reconstructor.export(contour.points, folder / "object.csv")
     summary["reconstruction"] = {
         "object": object,
@@ -177,8 +195,10 @@ def run_job(folder, *, source="emulated", object="steel_bottle", records=20,
 
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", category=RuntimeWarning)
-        classified = train_classifier(scans["materials"], classifier=classifier,
-                                      cv=5, random_state=seed)  # fmt: skip
+        classified = train_classifier(
+            scans["materials"], classifier=classifier, cv=5, random_state=seed,
+            progress=_bar(progress, "classifier", "folds"),
+        )  # fmt: skip
     save_model(classified.model, folder / "models" / "materials.joblib", "classifier",
                scan=str(folder / "scans" / "materials.h5"))  # fmt: skip
     object_scan = scans["object"]
@@ -202,6 +222,10 @@ def run_job(folder, *, source="emulated", object="steel_bottle", records=20,
     for scan in scans.values():
         scan.file.close()
     return summary
+
+
+def _bar(progress, label, unit):
+    return progress(label, unit) if progress is not None else None
 
 
 def center_errors(calibrator, truth):

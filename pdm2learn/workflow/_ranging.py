@@ -40,5 +40,14 @@ def fit_ranging(scan, tof="cross-correlation", rectifier="polynomial", **params)
             f"scan has {np.unique(distance[labelled]).size}. Record a sweep with "
             "pdm2 scan --plan ranging."
         )
-    pipeline = make_ranging_pipeline(float(scan.fs), tof, rectifier, **params)
+    pipeline = make_ranging_pipeline(float(scan.fs), tof, rectifier)
+    known = pipeline.get_params()
+    unknown = sorted(set(params) - set(known))
+    if unknown:
+        steps = sorted(key for key in known if "__" in key and key.count("__") == 1)
+        raise ValueError(
+            f"The ranging pipeline has no parameter {', '.join(map(repr, unknown))}; "
+            f"its steps' parameters are {', '.join(steps)}."
+        )
+    pipeline.set_params(**params)
     return pipeline.fit(waveforms[labelled], distance[labelled])

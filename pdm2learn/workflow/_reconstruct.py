@@ -6,13 +6,19 @@ import numpy as np
 import pandas as pd
 from sklearn.utils import Bunch
 
-from pdm2learn.reconstruction import Reconstructor, contour_error
+from pdm2learn.reconstruction import contour_error
+from pdm2learn.workflow._choose import choose
 from pdm2learn.workflow._scans import as_scan, check_same_rate, select
 
 __all__ = ["reconstruct"]
 
 
-def reconstruct(scan, ranging, calibrator, contour=None):
+# Shots ranged per call, so a progress callback hears of a long scan often.
+_BATCH = 256
+
+
+def reconstruct(scan, ranging, calibrator, contour=None, reconstructor="default",
+                progress=None, **params):  # fmt: skip
     """Object-frame points and contours of the ``object`` shots of a scan.
 
     Parameters
@@ -27,6 +33,14 @@ def reconstruct(scan, ranging, calibrator, contour=None):
         The true cross-section (mm, object frame) to score against; ``None``
         takes the one a simulated scan carries (``scene`` truth or
         ``contour``), if any.
+    reconstructor : str or estimator, default="default"
+        A plugin name of the ``reconstructors`` stage (``pdm2 plugins``), or
+        an unfitted reconstructor (cloned); its ``calibrator`` parameter is
+        set to ``calibrator``.
+    progress : callable or None, default=None
+        Called as ``progress(done, total)`` as the shots are ranged.
+    **params
+        Parameters of the reconstructor, e.g. ``modalities=("us",)``.
 
     Returns
     -------
@@ -50,9 +64,10 @@ def reconstruct(scan, ranging, calibrator, contour=None):
         # A modality the object does not answer (glass: no OA) is expected;
         # it shows as a missing row of ``errors``, not as a warning.
         warnings.filterwarnings("ignore", "Column .* has no readings", UserWarning)
-        distances = ranging.transform(waveforms)
+        distances = _ranged(ranging, waveforms, progress)
     shots = shots.join(pd.DataFrame(distances, columns=ranging.get_feature_names_out()))
-    reconstructor = Reconstructor(calibrator).fit(shots)
+    reconstructor = choose("reconstructors", reconstructor, **params)
+    reconstructor = reconstructor.set_params(calibrator=calibrator).fit(shots)
     points = reconstructor.transform(shots)
     points["error"] = np.nan
     truth = _true_contour(scan) if contour is None else np.asarray(contour, float)
@@ -71,6 +86,17 @@ def reconstruct(scan, ranging, calibrator, contour=None):
         axis_std=_axis_std(calibrator, shots["sz"].mean()),
         reconstructor=reconstructor,
     )
+
+
+def _ranged(ranging, waveforms, progress):
+    """``ranging.transform(waveforms)`` in batches (each shot is ranged alone)."""
+    total = len(waveforms)
+    parts = []
+    for start in range(0, total, _BATCH):
+        parts.append(ranging.transform(waveforms[start:start + _BATCH]))
+        if progress is not None:
+            progress(min(start + _BATCH, total), total)
+    return np.vstack(parts)
 
 
 def _true_contour(scan):
