@@ -214,7 +214,7 @@ def test_scan_calibration_plan_is_the_protocol(monkeypatch, capsys):
     from pdm2learn.hardware import Scanner, ScanPlan
 
     def refused(self, plan, path, **kwargs):
-        raise FileExistsError(f"{plan!r}")  # stop before the rig moves
+        raise ValueError(f"{plan!r}")  # stop before the rig moves
 
     monkeypatch.setattr(Scanner, "acquire", refused)
     argv = ["scan", "--emulate", "--plan", "calibration", "--angles", "0", "-o", "c.h5"]
@@ -224,10 +224,12 @@ def test_scan_calibration_plan_is_the_protocol(monkeypatch, capsys):
 
 
 def test_scan_interruption_says_what_the_file_holds(tmp_path, capsys, monkeypatch):
+    from pdm2learn.datasets import make_object_scan, save_scan
     from pdm2learn.hardware import RigDisconnected, Scanner
 
     out = tmp_path / "scan.h5"
-    argv = ["scan", "--emulate", "--angles", "0", "--n-samples", "500", "-o", str(out)]
+    argv = ["scan", "--emulate", "--angles", "0:360:90", "--n-samples", "500", "-o",
+            str(out)]  # fmt: skip
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
@@ -239,14 +241,22 @@ def test_scan_interruption_says_what_the_file_holds(tmp_path, capsys, monkeypatc
     )
 
     def unplugged(*args, **kwargs):
-        out.touch()
+        save_scan(out, make_object_scan(n_angles=3, random_state=0))  # 3 shots
         raise RigDisconnected("the sensor port went away")
 
     monkeypatch.setattr(Scanner, "acquire", unplugged)
     assert main(argv) == 1
     err = capsys.readouterr().err
     assert "scan stopped: the sensor port went away" in err
-    assert f"{out} holds every shot completed; continue with the same" in err
+    assert (f"{out} holds 3 of 4 shots, every one completed; continue with the "
+            "same command and --resume.") in err  # fmt: skip
+    # A file that holds no shot is not offered for --resume.
+    monkeypatch.setattr(Scanner, "acquire", interrupted)
+    out.write_bytes(b"")
+    assert main([*argv, "--resume"]) == 130
+    err = capsys.readouterr().err
+    assert f"{out} exists but cannot be read as a scan file" in err
+    assert "--resume" not in err.split("interrupted;")[1]
 
 
 def test_a_missing_file_is_one_line_without_a_traceback(tmp_path, capsys):
@@ -286,9 +296,9 @@ def test_a_user_sees_the_error_line_and_the_exit_status():
          "pdm2 scan: error: give --emulate, or both --motion PORT and --sensor PORT"),
         (["simulate", "materials", "-o", "m.h5"], 2,
          "pdm2 simulate: error: the materials dataset writes a .ts file; got 'm.h5'"),
-        (["emulate", "--faults", '{"corrupt": 0.1}'], 1,
-         "pdm2 emulate: error: Faults.__init__() got an unexpected keyword "
-         "argument 'corrupt'"),
+        (["emulate", "--faults", '{"corrupt": 0.1}'], 2,
+         "pdm2 emulate: error: --faults has no 'corrupt'; the faults are "
+         "corrupt_rx, corrupt_tx,"),
         (["emulate", "--faults", "corrupt"], 2,
          "pdm2 emulate: error: argument --faults: must be a JSON object, got "
          "'corrupt'"),

@@ -100,7 +100,7 @@ def object_file(tmp_path):
          "needs shots of kind ranging, but the scan holds object"),
         (["calibrate", "{obj}"], "give the calibration scan, --ranging MODEL"),
         (["reconstruct", "{obj}", "--ranging", "r", "--calibration", "c", "-o",
-          "x.txt"], "-o must end in .ply or .csv"),
+          "x.txt"], "argument -o/--output: must end in .ply or .csv"),
         (["classify", "{obj}"], "give -o MODEL.joblib to train on the scan"),
         (["calibrate", "{obj}", "--ranging", "{obj}", "-o", "rig.json"],
          "is not a pdm2learn model file"),
@@ -108,7 +108,11 @@ def object_file(tmp_path):
 )  # fmt: skip
 def test_file_commands_say_what_is_wrong(object_file, tmp_path, capsys, argv, message):
     argv = [a.format(obj=object_file) for a in argv]
-    assert main(argv) in (1, 2)
+    try:
+        status = main(argv)
+    except SystemExit as exc:  # refused by argparse while parsing
+        status = exc.code
+    assert status in (1, 2)
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
     assert not (tmp_path / "rig.json").exists()
