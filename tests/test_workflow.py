@@ -140,3 +140,106 @@ def test_material_classifier_cross_validated_and_applied():
     one = {**data, "shots": data.shots.assign(label="steel")}
     with pytest.raises(ValueError, match="two or more labelled targets"):
         train_classifier(one, window=None)
+
+
+# Each step's method, chosen by plugin name or given as an estimator.
+
+
+def test_classifier_by_name_or_instance():
+    from sklearn.model_selection import StratifiedKFold, cross_val_predict
+
+    from pdm2learn.classification import BOSSClassifier, BOSSEnsemble
+
+    data = make_materials("daily", n_per_class=6, random_state=0)
+    calls = []
+    by_name = train_classifier(data, classifier="boss", window=None, cv=3,
+                               random_state=0,
+                               progress=lambda *a: calls.append(a))  # fmt: skip
+    assert calls == [(1, 4), (2, 4), (3, 4), (4, 4)]  # 3 folds, then the final fit
+    step = by_name.model.named_steps["classifier"]
+    assert type(step) is BOSSClassifier and step.random_state == 0
+    # Fold by fold, the predictions are cross_val_predict's on the same folds.
+    folds = StratifiedKFold(3, shuffle=True, random_state=0)
+    y = data.shots["label"].astype(str).to_numpy()
+    expected = cross_val_predict(BOSSClassifier(random_state=0), data.waveforms, y,
+                                 cv=folds)  # fmt: skip
+    np.testing.assert_array_equal(by_name.predicted, expected)
+    mine = BOSSClassifier(random_state=0)
+    given = train_classifier(data, classifier=mine, window=None, cv=3, random_state=0)
+    np.testing.assert_array_equal(given.predicted, by_name.predicted)
+    assert given.model.named_steps["classifier"] is not mine
+    assert not hasattr(mine, "classes_")  # cloned, the caller's stays unfitted
+    ensemble = train_classifier(data, classifier="boss-ensemble", window=None, cv=3,
+                                random_state=0, window_step=24)  # fmt: skip
+    assert type(ensemble.model.named_steps["classifier"]) is BOSSEnsemble
+    assert ensemble.model.named_steps["classifier"].window_step == 24
+    with pytest.raises(ValueError, match="Unknown pdm2learn.classifiers plugin "
+                       "'nope'; known: 'boss', 'boss-ensemble'"):  # fmt: skip
+        train_classifier(data, classifier="nope", window=None, cv=3)
+    with pytest.raises(ValueError, match=r"'boss' \(BOSSClassifier\) has no "
+                       "parameter 'windowsize'; its parameters are window_size"):
+        train_classifier(data, classifier="boss", window=None, cv=3, windowsize=8)
+    with pytest.raises(TypeError, match="is a plugin name .* or an estimator"):
+        train_classifier(data, classifier=BOSSClassifier, window=None, cv=3)
+
+
+def test_calibrator_by_name_or_instance(ranging, calibrated):
+    from pdm2learn.calibration import BeamCalibrator, TurntableCalibrator
+
+    scan, turntable = calibrated
+    assert type(turntable.calibrator) is TurntableCalibrator  # the default
+    beam = calibrate(scan, ranging, calibrator="beam")
+    assert type(beam.calibrator) is BeamCalibrator
+    assert _angle(beam.calibrator.v_, scan.truth["v"]) < 0.5  # from the tips alone
+    mine = TurntableCalibrator(refine=False)
+    linear = calibrate(scan, ranging, calibrator=mine)
+    assert linear.calibrator is not mine and not hasattr(mine, "v_")
+    assert linear.calibrator.covariance_ is None  # refine=False was kept
+    by_param = calibrate(scan, ranging, refine=False)
+    np.testing.assert_allclose(by_param.calibrator.v_, linear.calibrator.v_)
+    with pytest.raises(ValueError, match="Unknown pdm2learn.calibrators plugin "
+                       "'tripod'; known: 'beam', 'turntable'"):  # fmt: skip
+        calibrate(scan, ranging, calibrator="tripod")
+
+
+def test_reconstructor_by_name_or_instance(ranging, calibrated, monkeypatch):
+    from pdm2learn.reconstruction import Reconstructor
+    from pdm2learn.workflow import _reconstruct
+
+    scan = make_object_scan("steel_bottle", n_angles=12, random_state=2)
+    cal = calibrated[1].calibrator
+    calls = []
+    whole = reconstruct(scan, ranging, cal, reconstructor="default",
+                        progress=lambda *a: calls.append(a))  # fmt: skip
+    assert calls == [(12, 12)]
+    monkeypatch.setattr(_reconstruct, "_BATCH", 5)  # ranged 5 shots at a time
+    calls.clear()
+    batched = reconstruct(scan, ranging, cal, progress=lambda *a: calls.append(a))
+    assert calls == [(5, 12), (10, 12), (12, 12)]
+    pd.testing.assert_frame_equal(batched.points, whole.points)
+    us_only = reconstruct(scan, ranging, cal, reconstructor=Reconstructor(
+        modalities=("us",)))  # fmt: skip
+    assert set(us_only.points["modality"]) == {"us"}
+    assert us_only.reconstructor.calibrator is cal
+    oa_only = reconstruct(scan, ranging, cal, modalities=("oa",))
+    assert set(oa_only.points["modality"]) == {"oa"}
+    with pytest.raises(ValueError, match="Unknown pdm2learn.reconstructors plugin "
+                       "'mesh'; known: 'default'"):  # fmt: skip
+        reconstruct(scan, ranging, cal, reconstructor="mesh")
+
+
+def test_job_refuses_a_calibrator_without_a_turntable_before_scanning(tmp_path):
+    from pdm2learn.workflow import run_job
+
+    with pytest.raises(ValueError, match="BeamCalibrator is not a TurntableCalibrator"):
+        run_job(tmp_path / "job", calibrator="beam", log=lambda line: None)
+    with pytest.raises(ValueError, match="Unknown pdm2learn.classifiers plugin"):
+        run_job(tmp_path / "job", classifier="nope", log=lambda line: None)
+    assert not (tmp_path / "job").exists()
+
+
+def test_ranging_parameters_are_checked_by_name():
+    data = make_ranging(random_state=0)
+    with pytest.raises(ValueError, match="The ranging pipeline has no parameter "
+                       "'tof__alarm'; its steps' parameters are bandpass__"):  # fmt: skip
+        fit_ranging(data, tof__alarm=1e-5)

@@ -107,8 +107,11 @@ def run_job(folder, *, source="emulated", object="steel_bottle", records=20,
             f"The job needs a source that renders scenes; {source!r} has "
             f"capabilities {sorted(source_class.capabilities)}. Use 'emulated'."
         )
-    # Refused before the scans, not after them: rig.json holds a turntable.
+    # Each step's method is made (and a wrong one refused) before the scans;
+    # rig.json holds a turntable.
+    classifier = choose("classifiers", classifier, random_state=seed)
     calibrator = choose("calibrators", calibrator)
+    reconstructor = choose("reconstructors", reconstructor)
     if not isinstance(calibrator, TurntableCalibrator):
         raise ValueError(
             f"The job calibrates the turntable for its contour and writes rig.json; "
