@@ -173,13 +173,13 @@ def test_classifier_by_name_or_instance():
                                 random_state=0, window_step=24)  # fmt: skip
     assert type(ensemble.model.named_steps["classifier"]) is BOSSEnsemble
     assert ensemble.model.named_steps["classifier"].window_step == 24
-    with pytest.raises(ValueError, match="Unknown pdm2learn.classifiers plugin "
-                       "'nope'; known: 'boss', 'boss-ensemble'"):  # fmt: skip
+    with pytest.raises(ValueError, match=r"Unknown pdm2learn\.classifiers plugin "
+                       r"'nope'; known: 'boss', 'boss-ensemble'"):  # fmt: skip
         train_classifier(data, classifier="nope", window=None, cv=3)
     with pytest.raises(ValueError, match=r"'boss' \(BOSSClassifier\) has no "
                        "parameter 'windowsize'; its parameters are window_size"):
         train_classifier(data, classifier="boss", window=None, cv=3, windowsize=8)
-    with pytest.raises(TypeError, match="is a plugin name .* or an estimator"):
+    with pytest.raises(TypeError, match=r"is a plugin name .* or an estimator"):
         train_classifier(data, classifier=BOSSClassifier, window=None, cv=3)
 
 
@@ -197,8 +197,8 @@ def test_calibrator_by_name_or_instance(ranging, calibrated):
     assert linear.calibrator.covariance_ is None  # refine=False was kept
     by_param = calibrate(scan, ranging, refine=False)
     np.testing.assert_allclose(by_param.calibrator.v_, linear.calibrator.v_)
-    with pytest.raises(ValueError, match="Unknown pdm2learn.calibrators plugin "
-                       "'tripod'; known: 'beam', 'turntable'"):  # fmt: skip
+    with pytest.raises(ValueError, match=r"Unknown pdm2learn\.calibrators plugin "
+                       r"'tripod'; known: 'beam', 'turntable'"):  # fmt: skip
         calibrate(scan, ranging, calibrator="tripod")
 
 
@@ -207,6 +207,8 @@ def test_reconstructor_by_name_or_instance(ranging, calibrated, monkeypatch):
     from pdm2learn.workflow import _reconstruct
 
     scan = make_object_scan("steel_bottle", n_angles=12, random_state=2)
+    # Without its true contour: scoring against it is another test's (and slow).
+    scan = {key: scan[key] for key in ("waveforms", "shots", "fs")}
     cal = calibrated[1].calibrator
     calls = []
     whole = reconstruct(scan, ranging, cal, reconstructor="default",
@@ -223,8 +225,8 @@ def test_reconstructor_by_name_or_instance(ranging, calibrated, monkeypatch):
     assert us_only.reconstructor.calibrator is cal
     oa_only = reconstruct(scan, ranging, cal, modalities=("oa",))
     assert set(oa_only.points["modality"]) == {"oa"}
-    with pytest.raises(ValueError, match="Unknown pdm2learn.reconstructors plugin "
-                       "'mesh'; known: 'default'"):  # fmt: skip
+    with pytest.raises(ValueError, match=r"Unknown pdm2learn\.reconstructors plugin "
+                       r"'mesh'; known: 'default'"):  # fmt: skip
         reconstruct(scan, ranging, cal, reconstructor="mesh")
 
 
@@ -233,13 +235,13 @@ def test_job_refuses_a_calibrator_without_a_turntable_before_scanning(tmp_path):
 
     with pytest.raises(ValueError, match="BeamCalibrator is not a TurntableCalibrator"):
         run_job(tmp_path / "job", calibrator="beam", log=lambda line: None)
-    with pytest.raises(ValueError, match="Unknown pdm2learn.classifiers plugin"):
+    with pytest.raises(ValueError, match=r"Unknown pdm2learn\.classifiers plugin"):
         run_job(tmp_path / "job", classifier="nope", log=lambda line: None)
     assert not (tmp_path / "job").exists()
 
 
 def test_ranging_parameters_are_checked_by_name():
     data = make_ranging(random_state=0)
-    with pytest.raises(ValueError, match="The ranging pipeline has no parameter "
-                       "'tof__alarm'; its steps' parameters are bandpass__"):  # fmt: skip
+    message = "no parameter 'tof__alarm'; its steps' parameters are bandpass__"
+    with pytest.raises(ValueError, match=message):
         fit_ranging(data, tof__alarm=1e-5)

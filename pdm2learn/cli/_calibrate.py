@@ -41,7 +41,13 @@ def _report(calibrator, truth):
     from pdm2learn.experiments import calibration_table, format_calibration_table
     from pdm2learn.experiments._calibration import calibration_errors
 
-    print(format_calibration_table(calibration_table(calibrator), truth=truth))
+    if calibrator.covariance_ is not None:
+        print(format_calibration_table(calibration_table(calibrator), truth=truth))
+    else:  # refine=False: the linear solution, without standard deviations
+        for name, value in (("v", calibrator.v_), ("n", calibrator.n_),
+                            ("X_R (mm)", calibrator.center_)):  # fmt: skip
+            print(f"  {name:8s} [{'; '.join(f'{x:.4f}' for x in value)}] (no σ "
+                  "without the refinement)")  # fmt: skip
     if calibrator.ambiguous_:
         alt = calibrator.alternative_
         print("note: the edge frames are half a turn apart, which also fits a "
@@ -113,16 +119,18 @@ def _calibrate(args):
                   f"{args.calibrator} calibration"):  # fmt: skip
             result = calibrate(scan, ranging, threshold=args.threshold,
                                calibrator=args.calibrator, **dict(args.set or []))
+        # The truth a simulated scan carries: a scene's, or make_calibration's.
         scene = scan.attrs.get("scene")
+        known = (scene.get("truth") if isinstance(scene, dict)
+                 else scan.attrs.get("truth"))  # fmt: skip
     finally:
         scan.file.close()
     counts = result.points["kind"].value_counts()
     print(f"{counts.get('tip', 0)} tip and {counts.get('edge', 0)} edge centre "
           f"points from {len(result.raw)} shots of {args.scan}")  # fmt: skip
     truth = None
-    if isinstance(scene, dict) and "truth" in scene:
-        truth = {k: np.asarray(scene["truth"][k], dtype=float)
-                 for k in ("v", "n", "center")}  # fmt: skip
+    if isinstance(known, dict) and {"v", "n", "center"} <= set(known):
+        truth = {k: np.asarray(known[k], dtype=float) for k in ("v", "n", "center")}
     if not turntable:
         print(f"Beam direction ({args.calibrator}, estimate ± 1σ)")
         _report_beam(result.calibrator, truth)
