@@ -5,6 +5,7 @@ and angled-block ranging on the virtual sensor, written as CSV tables and PNGs.
 from pathlib import Path
 
 from pdm2learn.cli._args import angle, count, positive
+from pdm2learn.cli._progress import step
 
 __all__ = ["add_parsers"]
 
@@ -70,15 +71,18 @@ def _beam_profile(args):
 
     modalities = ["us", "oa"] if args.modality == "both" else [args.modality]
     offsets = np.arange(-args.span, args.span + 1e-9, args.offset_step)
-    result = beam_profile_experiment(
-        _distances(args.distance_step),
-        offsets,
-        modalities,
-        n_repeats=args.n_repeats,
-        random_state=args.seed,
-        fs=args.fs,
-        n_average=args.n_average,
-    )
+    distances = _distances(args.distance_step)
+    with step(args, f"scanning the wires at {distances.size} distances × "
+              f"{offsets.size} offsets"):  # fmt: skip
+        result = beam_profile_experiment(
+            distances,
+            offsets,
+            modalities,
+            n_repeats=args.n_repeats,
+            random_state=args.seed,
+            fs=args.fs,
+            n_average=args.n_average,
+        )
     print("Wire scans on the virtual sensor (mm): ours | the paper's")
     print(
         f"  {'':3s} {'wire':>13s} {'focus':>11s} {'FWHM at focus':>15s} "
@@ -156,15 +160,17 @@ def _surface_angle(args):
         surface_angle_experiment,
     )
 
-    result = surface_angle_experiment(
-        np.deg2rad(sorted(set(args.angles))),
-        _distances(args.distance_step),
-        list(dict.fromkeys(args.axes)),
-        n_repeats=args.n_repeats,
-        random_state=args.seed,
-        fs=args.fs,
-        n_average=args.n_average,
-    )
+    angles = np.deg2rad(sorted(set(args.angles)))
+    with step(args, f"ranging the block at {angles.size} surface angles"):
+        result = surface_angle_experiment(
+            angles,
+            _distances(args.distance_step),
+            list(dict.fromkeys(args.axes)),
+            n_repeats=args.n_repeats,
+            random_state=args.seed,
+            fs=args.fs,
+            n_average=args.n_average,
+        )
     summary = result.summary
     n_shots = summary.n_shots.iloc[0]
     bound = PAPER_MAX_TILT_DEVIATION
