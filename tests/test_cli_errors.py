@@ -66,7 +66,7 @@ USAGE_ERRORS = [
     (["emulate", "--faults", '{"stal": 0.5}'],
      "pdm2 emulate: error: --faults has no 'stal'; the faults are corrupt_rx, "),
     (["emulate", "--time-scale", "-1"],
-     "argument --time-scale: must be >= 0 ×, got '-1'"),
+     "argument --time-scale: must be >= 0, got '-1'"),
     (["fit", "r.h5", "-o", "r.pkl"],
      "argument -o/--output: must end in .joblib (the format is chosen by the "
      "extension), got 'r.pkl'"),

@@ -57,13 +57,14 @@ def positive(unit):
     return parse
 
 
-def nonnegative(unit):
-    """A type for finite numbers >= 0 in ``unit``."""
+def nonnegative(unit=""):
+    """A type for finite numbers >= 0 in ``unit`` (none for a factor)."""
 
     def parse(text):
         value = number(text, float)
         if not (math.isfinite(value) and value >= 0):
-            raise argparse.ArgumentTypeError(f"must be >= 0 {unit}, got {text!r}")
+            where = f" {unit}" if unit else ""
+            raise argparse.ArgumentTypeError(f"must be >= 0{where}, got {text!r}")
         return value
 
     return parse
@@ -83,8 +84,8 @@ def at_least(least):
     return parse
 
 
+# An integer >= 1: how many (records, trials, repeats).
 count = at_least(1)
-count.__doc__ = "An integer >= 1."
 
 
 def output_file(*suffixes):

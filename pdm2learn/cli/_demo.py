@@ -116,7 +116,7 @@ def add_parsers(commands, parents):
                       default="default", metavar="NAME",
                       help="reconstructor plugin of the contour step "
                       "(pdm2 plugins)")  # fmt: skip
-    demo.add_argument("--time-scale", type=nonnegative("×"), default=0.0,
+    demo.add_argument("--time-scale", type=nonnegative(), default=0.0,
                       help="emulator time factor (0: instant, 1: real time)")
     demo.add_argument("--seed", type=int, default=0,
                       help="seeds the scenes' noise and the classifier")  # fmt: skip

@@ -260,7 +260,7 @@ def _add_scan(commands, parents):
     src.add_argument("--seed", type=int, default=0, help="seed of a simulated scene")
     src.add_argument("--flavour", choices=("stock", "marlin2"), default="stock",
                      help="firmware the emulated motion board speaks")  # fmt: skip
-    src.add_argument("--time-scale", type=nonnegative("×"), default=0.0,
+    src.add_argument("--time-scale", type=nonnegative(), default=0.0,
                      help="emulator time factor (0: instant, 1: real time)")
     src.add_argument("--motion", metavar="PORT", help="printer board serial port")
     src.add_argument("--sensor", metavar="PORT", help="sensor controller serial port")
@@ -343,7 +343,7 @@ def _add_emulate(commands, parents):
     p.add_argument("--resend-ok", choices=("always", "never"), default=None,
                    help="whether the board sends ok after a resend request "
                    "(default: as the flavour does)")  # fmt: skip
-    p.add_argument("--time-scale", type=nonnegative("×"), default=1.0,
+    p.add_argument("--time-scale", type=nonnegative(), default=1.0,
                    help="emulator time factor (0: instant, 1: real time)")  # fmt: skip
     p.add_argument("--faults", type=json_object, default="{}",
                    help='faults as JSON, e.g. \'{"corrupt_rx": 0.01}\' '
