@@ -143,17 +143,20 @@ def test_every_subcommand_has_an_error_case():
 
 def test_every_option_has_help_and_shows_its_default():
     for name, parser in _subcommands().items():
-        text = parser.format_help()
+        formatter = parser._get_formatter()
         for action in parser._actions:
             assert action.help, (name, action.dest)
-            shown = action.default not in (None, False, "==SUPPRESS==")
-            if shown and action.option_strings:
-                # The default as the user types it (1e+07 rather than 10000000.0).
-                value = (f"{action.default:g}" if isinstance(action.default, float)
-                         else str(action.default))  # fmt: skip
-                flat = " ".join(text.split())
-                assert f"default: {value}" in flat, (name, action.dest)
-        assert "exit status: 0 success, 1 failed, 2 usage error, 130" in text
+            help_text = formatter._expand_help(action)
+            given = not (action.default is None or action.default is False
+                         or action.default == "==SUPPRESS==")  # fmt: skip
+            if given and action.option_strings:
+                assert "default" in help_text, (name, action.dest)
+                assert help_text.count("default:") == 1, help_text  # not twice
+            if isinstance(action.default, float) and "%(default)" not in action.help:
+                assert f"(default: {action.default:g})" in help_text  # 1e+07
+        assert "exit status: 0 success, 1 failed, 2 usage error, 130" in (
+            parser.format_help()
+        )
 
 
 def test_help_documents_the_exit_statuses_like_the_readme(capsys):

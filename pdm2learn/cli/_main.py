@@ -59,13 +59,16 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """Shows each option's default, where there is one worth showing.
 
     ``None`` and ``False`` (an option not given, a flag off) say nothing, and a
-    help text that states its default itself (``%(default)s``) is left alone.
+    help text that states its default itself (``%(default)s``, or in words) is
+    left alone.
     """
 
     def _get_help_string(self, action):
-        if action.default in (None, False):
+        if action.default is None or action.default is False:  # 0 is a default
             return action.help
-        if isinstance(action.default, float) and "%(default)" not in action.help:
+        if "default" in action.help:
+            return action.help
+        if isinstance(action.default, float):
             # 1e+07 rather than 10000000.0
             return f"{action.help} (default: {action.default:g})"
         return super()._get_help_string(action)
