@@ -204,17 +204,25 @@ def test_scan_with_a_bad_port_says_no_file_was_made(tmp_path, capsys):
     assert "--resume" not in err and not out.exists()
 
 
-def _fake_plugin(monkeypatch, stage, name, target):
-    """Register ``name`` in ``stage`` as an installed package would."""
+def _fake_plugin(monkeypatch, stage, name, target, alone=False):
+    """Register ``name`` in ``stage`` as an installed package would.
+
+    ``alone``: the registry then holds only the built-in ``boss`` classifier
+    beside it, so what else is installed in the environment does not matter.
+    """
     from importlib.metadata import EntryPoint
 
     from pdm2learn.plugins import _registry
 
     real = _registry._discover
+    boss = real("pdm2learn.classifiers")["boss"]
 
     def discover(group):
-        found = dict(real(group))
-        if group == f"pdm2learn.{stage}":
+        if alone:
+            found = {"boss": boss} if group == "pdm2learn.classifiers" else {}
+        else:
+            found = dict(real(group))
+        if group == f"pdm2learn.{stage}" and name is not None:
             found[name] = EntryPoint(name=name, value=target, group=group)
         return found
 
@@ -222,9 +230,11 @@ def _fake_plugin(monkeypatch, stage, name, target):
 
 
 def test_plugins_check_marks_a_broken_plugin_and_fails(monkeypatch, capsys):
+    _fake_plugin(monkeypatch, "classifiers", None, None, alone=True)
     assert main(["plugins", "--check"]) == 0
     assert capsys.readouterr().out.endswith("every plugin loads\n")
-    _fake_plugin(monkeypatch, "classifiers", "broken", "no_such_module_x:Thing")
+    _fake_plugin(monkeypatch, "classifiers", "broken", "no_such_module_x:Thing",
+                 alone=True)  # fmt: skip
     assert main(["plugins"]) == 0  # listing reads metadata only
     assert "BROKEN" not in capsys.readouterr().out
     assert main(["plugins", "--check"]) == 1
@@ -236,6 +246,7 @@ def test_plugins_check_marks_a_broken_plugin_and_fails(monkeypatch, capsys):
         "Could not load pdm2learn.classifiers plugin 'broken' (no_such_module_x:"
         "Thing) from an unknown distribution: ModuleNotFoundError"
     )
+    assert lines[row - 1].startswith("  boss ") and "BROKEN" not in lines[row - 1]
     assert captured.err == (
         "pdm2 plugins: error: 1 plugin(s) do not load (classifiers:broken); "
         "reinstall or remove the packages named above\n"
@@ -247,8 +258,9 @@ def test_unknown_plugin_names_list_the_installed_ones(monkeypatch, capsys):
     _fake_plugin(monkeypatch, "calibrators", "tripod", "no_such_module_x:Tripod")
     assert _status(["calibrate", "c.h5", "--ranging", "r", "--calibrator",
                     "tripd"]) == 2  # fmt: skip
-    assert ("'tripd' is not an installed calibrators plugin; installed: beam, "
-            "tripod, turntable (pdm2 plugins lists them)") in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "'tripd' is not an installed calibrators plugin; installed: beam, " in err
+    assert "tripod, turntable" in err and err.endswith("(pdm2 plugins lists them)\n")
 
 
 @pytest.fixture(scope="module")

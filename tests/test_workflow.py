@@ -198,7 +198,7 @@ def test_calibrator_by_name_or_instance(ranging, calibrated):
     by_param = calibrate(scan, ranging, refine=False)
     np.testing.assert_allclose(by_param.calibrator.v_, linear.calibrator.v_)
     with pytest.raises(ValueError, match=r"Unknown pdm2learn\.calibrators plugin "
-                       r"'tripod'; known: 'beam', 'turntable'"):  # fmt: skip
+                       r"'tripod'; known: 'beam', .*'turntable'"):  # fmt: skip
         calibrate(scan, ranging, calibrator="tripod")
 
 
