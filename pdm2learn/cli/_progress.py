@@ -48,7 +48,7 @@ class Progress:
     def __call__(self, done, total):
         now = time.monotonic()
         if self._t0 is None:
-            self._t0, self._first = now, done - 1
+            self._t0, self._first = now, done  # the rate counts items after it
         tty = getattr(self.stream, "isatty", lambda: False)()
         tenth = 10 * done // total
         last = done == total
@@ -64,8 +64,9 @@ class Progress:
         eta = f"{left:5.0f} s left" if math.isfinite(left) else "  ... s left"
         label = f"{self.label} " if self.label else ""
         bar = "#" * fill + "." * (self.width - fill)
-        # Folds and trials take seconds each: a rate below 1/s needs decimals.
-        speed = f"{rate:6.1f}" if rate >= 1 else f"{rate:6.3f}"
+        # Folds and trials take seconds each: a rate below 1/s needs decimals;
+        # before a second call there is no rate yet.
+        speed = f"{rate:6.1f}" if rate >= 1 else f"{rate:6.3f}" if rate else "   ..."
         text = f"{label}[{bar}] {done}/{total} {self.unit} {speed} {self.unit}/s {eta}"
         self.stream.write(f"\r{text}" if tty else f"{text}\n")
         if tty and last:
