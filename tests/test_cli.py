@@ -370,3 +370,32 @@ def test_debug_raises_for_developers(tmp_path, monkeypatch):
     monkeypatch.setenv("PDM2_DEBUG", "1")
     with pytest.raises(FileNotFoundError):
         main(argv)
+
+
+def test_progress_bar_rate_time_left_and_one_line_per_tenth(monkeypatch):
+    import io
+
+    from pdm2learn.cli import _progress
+
+    clock = iter(np.arange(0.0, 100.0, 2.0))  # each report 2 s after the last
+    monkeypatch.setattr(_progress.time, "monotonic", lambda: float(next(clock)))
+    log = io.StringIO()  # not a terminal: one line per tenth
+    bar = _progress.Progress(stream=log, label="cv", unit="folds", width=10)
+    for done in range(1, 21):
+        bar(done, 20)
+    lines = log.getvalue().splitlines()
+    assert len(lines) == 11  # 1/20, then every tenth (2/20, 4/20, ... 20/20)
+    assert lines[0] == "cv [..........] 1/20 folds    ... folds/s   ... s left"
+    # 3 folds after the first in 6 s: 0.5 folds/s, 16 left: 32 s.
+    assert lines[2] == "cv [##........] 4/20 folds  0.500 folds/s    32 s left"
+    assert lines[-1].startswith("cv [##########] 20/20 folds")
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    screen = Terminal()
+    bar = _progress.Progress(stream=screen, unit="trials", width=4, interval=0.0)
+    for done in (1, 2):
+        bar(done, 2)
+    assert screen.getvalue().count("\r") == 2 and screen.getvalue().endswith("\n")
