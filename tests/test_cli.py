@@ -76,6 +76,15 @@ def test_simulate_writes_files_the_loaders_read(tmp_path, capsys):
     assert "writes a .ts file; got 'm.h5'" in capsys.readouterr().err
 
 
+def _parsers_of(module):
+    """The subcommand names ``module.add_parsers`` adds."""
+    import argparse
+
+    commands = argparse.ArgumentParser().add_subparsers()
+    module.add_parsers(commands, [])
+    return list(commands.choices)
+
+
 def _run_pdm2(*argv, env=None):
     """``pdm2 ARGV`` in a fresh interpreter, as a user runs it."""
     return subprocess.run(
@@ -85,9 +94,11 @@ def _run_pdm2(*argv, env=None):
 
 
 def test_help_imports_no_stage_and_no_heavy_library():
-    commands = ["demo", "ranging-demo", "plugins", "fit", "calibrate", "reconstruct",
-                "scan", "emulate", "classify", "simulate", "beam-profile",
-                "surface-angle"]  # fmt: skip
+    from pdm2learn.cli._main import _COMMANDS
+
+    commands = sorted({name for module in _COMMANDS
+                       for name in _parsers_of(module)})  # fmt: skip
+    assert {"demo", "scan", "classify", "surface-angle"} <= set(commands)
     code = f"""
 import sys
 from pdm2learn.cli import main

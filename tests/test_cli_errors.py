@@ -99,6 +99,9 @@ USAGE_ERRORS = [
      "argument --trials: must be an integer >= 1, got '0'"),
     (["classify", "--virtual", "--cv", "1"],
      "argument --cv: must be an integer >= 2, got '1'"),
+    (["classify", "--virtual", "--n-jobs", "0"],
+     "argument --n-jobs: must be a number of processes >= 1, or -1 for every "
+     "core, got '0'"),
     (["classify", "--virtual", "--set", "window_size"],
      "argument --set: must be KEY=VALUE, got 'window_size'"),
     (["classify", "m.h5", "-o", "m.csv"],

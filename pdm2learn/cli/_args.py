@@ -19,6 +19,7 @@ __all__ = [
     "count",
     "feedrate",
     "json_object",
+    "n_jobs",
     "nonnegative",
     "number",
     "number_list",
@@ -86,6 +87,16 @@ def at_least(least):
 
 # An integer >= 1: how many (records, trials, repeats).
 count = at_least(1)
+
+
+def n_jobs(text):
+    """joblib's ``n_jobs``: processes (>= 1), or -1 for every core, -2 all but one."""
+    value = number(text, int)
+    if value == 0:
+        raise argparse.ArgumentTypeError(
+            "must be a number of processes >= 1, or -1 for every core, got '0'"
+        )
+    return value
 
 
 def output_file(*suffixes):

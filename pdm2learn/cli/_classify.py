@@ -10,6 +10,7 @@ from pdm2learn.cli._args import (
     assignment,
     at_least,
     count,
+    n_jobs,
     number_list,
     output_file,
     plugin,
@@ -182,7 +183,7 @@ def add_parsers(commands, parents):
                         help="image of the confusion matrix (.png, .pdf, .svg)")
     parser.add_argument("--seed", type=int, default=0,
                         help="seeds the folds or trials and the classifier")
-    parser.add_argument("--n-jobs", type=int, default=None,
+    parser.add_argument("--n-jobs", type=n_jobs, default=None,
                         help="folds or trials run in parallel (joblib; -1: "
                         "every core; default: one)")  # fmt: skip
     virtual = parser.add_argument_group("virtual sensor (the paper's experiment)")
