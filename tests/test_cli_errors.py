@@ -6,6 +6,7 @@ with 141, never with a traceback. Also: help text and defaults for every
 option, and each stage's method chosen by plugin name.
 """
 
+import os
 import signal
 import subprocess
 import sys
@@ -353,20 +354,53 @@ def _wait_for(stream, marker):
     return seen
 
 
+def _wait_for_workers(pid, timeout=60.0):
+    """Wait until ``pid`` has started a joblib (loky) worker process; its
+    ``/proc`` folder."""
+    import time
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for proc in Path("/proc").iterdir():
+            try:
+                stat = (proc / "stat").read_text()
+                parent = int(stat.rsplit(")", 1)[1].split()[1])
+                command = (proc / "cmdline").read_bytes()
+            except (OSError, ValueError, IndexError):
+                continue  # not a process, or it ended meanwhile
+            if parent == pid and b"popen_loky_posix" in command:
+                return proc
+        time.sleep(0.005)
+    raise AssertionError("no worker process started")
+
+
 @pytest.mark.parametrize(
     ("argv", "marker"),
     [
         (["classify", "--virtual", "--n-per-class", "10", "--trials", "50",
           "--classifier", "boss"], b"s\n"),  # the records are simulated
         (["reconstruct", "--virtual", "--fs", "5e6"], b"..."),  # while fitting
+        # While joblib's workers start: they must not print tracebacks either.
+        (["classify", "--virtual", "--n-per-class", "10", "--trials", "50",
+          "--classifier", "boss", "--n-jobs", "2"], "workers"),
     ],
-    ids=["classify", "reconstruct"],
+    ids=["classify", "reconstruct", "classify-workers"],
 )  # fmt: skip
 def test_ctrl_c_ends_with_130_and_no_traceback(argv, marker):
-    child = _pdm2(*argv)
+    # A terminal's Ctrl-C signals the whole process group, workers included.
+    child = _pdm2(*argv, start_new_session=True)
     try:
-        before = _wait_for(child.stderr, marker)
-        child.send_signal(signal.SIGINT)
+        if marker == "workers":
+            before = _wait_for(child.stderr, b"s\n")  # the records are simulated
+            worker = _wait_for_workers(child.pid)
+            # Started with SIGINT blocked (bit 2 of the mask), so however far
+            # its start-up has come, a worker never gets the Ctrl-C.
+            status = (worker / "status").read_text()
+            blocked = int(status.split("SigBlk:")[1].split()[0], 16)
+            assert blocked & 1 << (signal.SIGINT - 1)
+        else:
+            before = _wait_for(child.stderr, marker)
+        os.killpg(child.pid, signal.SIGINT)
         _, err = child.communicate(timeout=60)
     finally:
         child.kill()

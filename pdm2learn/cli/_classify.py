@@ -17,6 +17,7 @@ from pdm2learn.cli._args import (
 )
 from pdm2learn.cli._names import MATERIAL_SET_NAMES
 from pdm2learn.cli._progress import progress_bar, step
+from pdm2learn.cli._signals import workers_ignore_ctrl_c
 
 __all__ = ["add_parsers"]
 
@@ -126,20 +127,21 @@ def _predict(args):
     return 0
 
 
-def _classify(args):
+def _mode(args):
+    """The step the options ask for (train, predict, virtual), checked."""
     if args.virtual:
         if args.scan or args.output or args.model:
             raise UsageError("--virtual simulates its records and writes no model "
                              "or predictions: drop the scan, -o and --model "
                              "(--figure saves the confusion matrix)")  # fmt: skip
-        return _virtual(args)
+        return _virtual
     if args.scan is None:
         raise UsageError("give a material scan (or --virtual --kind daily)")
     if args.model is not None:
         if args.output and not args.output.lower().endswith(".csv"):
             raise UsageError(f"with --model, -o is the predictions' CSV file "
                              f"(.csv), got {args.output!r}")  # fmt: skip
-        return _predict(args)
+        return _predict
     if args.output is None:
         raise UsageError(
             "give -o MODEL.joblib to train on the scan, or --model MODEL.joblib "
@@ -149,7 +151,15 @@ def _classify(args):
         raise UsageError(f"training writes the model to a .joblib file; got -o "
                          f"{args.output!r} (a .csv is for predictions, with "
                          "--model)")  # fmt: skip
-    return _train(args)
+    return _train
+
+
+def _classify(args):
+    run = _mode(args)
+    if args.n_jobs in (None, 1):
+        return run(args)
+    with workers_ignore_ctrl_c():  # a Ctrl-C stops the command, not each worker
+        return run(args)
 
 
 def add_parsers(commands, parents):
