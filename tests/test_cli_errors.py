@@ -416,3 +416,14 @@ def test_a_closed_pipe_ends_quietly_with_141():
     err = child.stderr.read().decode()
     assert child.wait(timeout=60) == 141
     assert err == ""
+
+
+def test_a_closed_pipe_in_process_is_status_141(monkeypatch, capsys):
+    import pdm2learn.plugins
+
+    def closed(stage):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(pdm2learn.plugins, "describe", closed)
+    assert main(["plugins"]) == 141
+    assert capsys.readouterr().err == ""

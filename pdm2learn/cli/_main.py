@@ -1,6 +1,7 @@
 """The ``pdm2`` parser and entry point: the subcommands, and errors as one line."""
 
 import argparse
+import contextlib
 import os
 import sys
 
@@ -36,7 +37,8 @@ _COMMANDS = (
 
 _DEBUG_HELP = "show the traceback of an error (also PDM2_DEBUG=1)"
 
-OK, FAILED, USAGE, INTERRUPTED, BROKEN_PIPE = 0, 1, 2, 130, 141
+# The exit statuses other than 0 (success), as the epilog explains them.
+FAILED, USAGE, INTERRUPTED, BROKEN_PIPE = 1, 2, 130, 141
 
 _EPILOG = """\
 exit status:
@@ -174,8 +176,8 @@ def main(argv=None):
         # The reader (`| head`) has all it wanted: stop quietly. Python would
         # report the pipe again when it flushes stdout at exit; point stdout
         # at /dev/null so that flush has nowhere to fail.
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
+        with contextlib.suppress(OSError, ValueError):  # stdout without a file
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return BROKEN_PIPE
     except Exception as exc:
         if _debugging(args):
