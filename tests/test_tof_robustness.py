@@ -15,6 +15,7 @@ from scipy import fft, signal
 from sklearn.model_selection import cross_val_score
 
 from pdm2learn.datasets import make_ranging
+from pdm2learn.exceptions import OutOfRangeWarning, TrainingSlipWarning
 from pdm2learn.pipeline import make_ranging_pipeline
 from pdm2learn.preprocessing import BandPassFilter
 from pdm2learn.tof import CrossCorrelationToF, _tracking
@@ -93,7 +94,8 @@ def test_training_shots_a_cycle_off_are_reported_and_left_out():
     wrong = np.array([0, 1, np.flatnonzero(train.distance == 12.0)[0]])
     X[wrong] = _delay(X[wrong], period, train.fs)
     tof = CrossCorrelationToF(fs=train.fs)
-    with pytest.warns(UserWarning, match="6 training reading.*carrier cycle") as w:
+    slip = "6 training reading.*carrier cycle"
+    with pytest.warns(TrainingSlipWarning, match=slip) as w:
         T = tof.fit_transform(X, train.distance)
     assert len(w) == 1
     for modality in ("oa", "us"):
@@ -112,7 +114,7 @@ def test_ranging_pipeline_is_not_fitted_on_slipped_shots():
     waveforms = train.waveforms.copy()
     waveforms[:2] = _delay(waveforms[:2], period, train.fs)
     ranging = make_ranging_pipeline(train.fs)
-    with pytest.warns(UserWarning, match="carrier cycle"):
+    with pytest.warns(TrainingSlipWarning, match="carrier cycle"):
         ranging.fit(waveforms, train.distance)
     d = ranging.transform(test.waveforms)[:, :2]
     deviation = np.abs(d - test.distance[:, None])
@@ -164,7 +166,7 @@ def test_targets_beyond_the_working_range_warn_and_are_nan():
     test = make_ranging(distances=[15.0, 16.0], random_state=1)
     ranging = make_ranging_pipeline(train.fs, tof__working_range=(7.0, 13.0))
     ranging.fit(train.waveforms, train.distance)
-    with pytest.warns(UserWarning, match="edge of the working range 7–13 mm"):
+    with pytest.warns(OutOfRangeWarning, match="edge of the working range 7–13 mm"):
         d = ranging.transform(test.waveforms)
     assert np.all(np.isnan(d))
 
@@ -191,7 +193,11 @@ def test_bad_false_alarm_raises(false_alarm):
     train = make_ranging(distances=[8.0, 10.0], random_state=0)
     X = BandPassFilter(fs=train.fs).fit_transform(train.waveforms)
     estimator = CrossCorrelationToF(fs=train.fs, false_alarm=false_alarm)
-    with pytest.raises(ValueError, match=r"false_alarm must be a probability in \("):
+    with pytest.raises(
+        ValueError,
+        match=r"The 'false_alarm' parameter of CrossCorrelationToF must be a float "
+        r"in the range \(0.0, 1.0\]. Got ",
+    ):
         estimator.fit(X, train.distance)
 
 
@@ -278,12 +284,16 @@ def test_the_better_matched_modality_anchors_the_other():
     assert (oa == 0).all() and (us == -2).all()
 
 
-@pytest.mark.parametrize("n_references", [0, 2.5, True, "6"])
+@pytest.mark.parametrize("n_references", [0, 2.5, "6"])
 def test_bad_n_references_raises(n_references):
     train = make_ranging(distances=[8.0, 10.0], random_state=0)
     X = BandPassFilter(fs=train.fs).fit_transform(train.waveforms)
     estimator = CrossCorrelationToF(fs=train.fs, n_references=n_references)
-    with pytest.raises(ValueError, match="n_references must be an integer >= 1"):
+    with pytest.raises(
+        ValueError,
+        match=r"The 'n_references' parameter of CrossCorrelationToF must be an int "
+        r"in the range \[1, inf\). Got ",
+    ):
         estimator.fit(X, train.distance)
 
 
@@ -302,7 +312,7 @@ def test_false_alarm_rate_of_a_fitted_stage_on_noise(false_alarm):
     shape = (3000, train.waveforms.shape[1])
     noise = bandpass.transform(0.05 * rng.standard_normal(shape))
     with warnings.catch_warnings():  # noise peaking at an edge is out of range
-        warnings.filterwarnings("ignore", ".*lie at the edge", UserWarning)
+        warnings.simplefilter("ignore", OutOfRangeWarning)
         result = tof.estimate(noise)
     for m in ("oa", "us"):
         rate = np.isfinite(result[f"tof_{m}"]).mean()

@@ -1,12 +1,14 @@
 """Symbolic Fourier Approximation (SFA) of sliding windows (Schäfer 2015)."""
 
 import numbers
+from typing import ClassVar, Self
 
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from pdm2learn._validation import check_magnitude, squeeze_channel
+from pdm2learn.utils import Interval, RealNotInt
 
 __all__ = ["SFA"]
 
@@ -29,17 +31,34 @@ def check_series(estimator, X, reset):
     return X
 
 
+# The word parameters of SFA, BOSS and BOSSClassifier.
+WORD_CONSTRAINTS = {
+    # Samples, or a fraction of the series length.
+    "window_size": [
+        Interval(numbers.Integral, 2, None, closed="left"),
+        Interval(RealNotInt, 0, 1, closed="right"),
+    ],
+    "word_length": [Interval(numbers.Integral, 1, None, closed="left")],
+    "alphabet_size": [Interval(numbers.Integral, 2, None, closed="left")],
+    "norm_mean": ["boolean"],
+}
+
+
+def window_samples(value, n_timepoints):
+    """Samples from an int (samples) or a float in (0, 1] (fraction of the series).
+
+    ``value`` has passed its parameter constraints. A fraction is rounded to
+    whole samples, and to at least 2: the shortest window that has a Fourier
+    coefficient beyond the mean.
+    """
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    return max(2, round(value * n_timepoints))
+
+
 def resolve_window(window_size, n_timepoints):
-    """Window length in samples from an int (samples) or a float (fraction)."""
-    if isinstance(window_size, numbers.Integral) and not isinstance(window_size, bool):
-        window = int(window_size)
-    elif isinstance(window_size, numbers.Real) and 0 < window_size <= 1:
-        window = max(2, round(window_size * n_timepoints))
-    else:
-        raise ValueError(
-            "window_size must be an int (samples) or a float in (0, 1] (fraction "
-            f"of the series length), got {window_size!r}."
-        )
+    """Window length in samples of a ``window_size`` parameter, checked."""
+    window = window_samples(window_size, n_timepoints)
     if window < 2:
         raise ValueError(f"window_size must be at least 2 samples, got {window}.")
     if window > n_timepoints:
@@ -336,13 +355,15 @@ class SFA(TransformerMixin, BaseEstimator):
     (2, 33)
     """
 
+    _parameter_constraints: ClassVar[dict] = WORD_CONSTRAINTS
+
     def __init__(self, window_size=10, word_length=8, alphabet_size=4, norm_mean=True):
         self.window_size = window_size
         self.word_length = word_length
         self.alphabet_size = alphabet_size
         self.norm_mean = norm_mean
 
-    def fit(self, X, y=None):
+    def fit(self, X, y=None) -> Self:
         """Learn the MCB breakpoints from the disjoint training windows.
 
         Parameters
@@ -356,6 +377,7 @@ class SFA(TransformerMixin, BaseEstimator):
         -------
         self : SFA
         """
+        self._validate_params()
         X = check_series(self, X, reset=True)
         self.window_size_ = resolve_window(self.window_size, X.shape[1])
         check_word(self.word_length, self.alphabet_size, self.window_size_,
@@ -366,7 +388,7 @@ class SFA(TransformerMixin, BaseEstimator):
         )
         return self
 
-    def symbols(self, X):
+    def symbols(self, X) -> np.ndarray:
         """Symbols of every window, shape (n_series, n_windows, word_length).
 
         Parameters
@@ -384,7 +406,7 @@ class SFA(TransformerMixin, BaseEstimator):
         values = fourier_values(X, self.window_size_, self.word_length, self.norm_mean)
         return symbolize(values, self.breakpoints_)
 
-    def transform(self, X):
+    def transform(self, X) -> np.ndarray:
         """Word of every sliding window, as an integer code.
 
         Parameters
@@ -393,7 +415,7 @@ class SFA(TransformerMixin, BaseEstimator):
 
         Returns
         -------
-        words : ndarray of shape (n_series, n_timepoints - window_size_ + 1)
+        words : ndarray of shape ``(n_series, n_timepoints - window_size_ + 1)``
             int64 codes: the symbols read as a base-``alphabet_size`` number, first
             symbol most significant (e.g. with 4 letters "bad" = 1·16 + 0·4 + 3).
             :func:`word_strings` turns them into letters.

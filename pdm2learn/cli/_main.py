@@ -11,7 +11,9 @@ from pdm2learn.cli import (
     _classify,
     _demo,
     _experiments,
+    _export,
     _fit,
+    _live,
     _plugins,
     _reconstruct,
     _scan,
@@ -30,6 +32,8 @@ _COMMANDS = (
     _calibrate,
     _reconstruct,
     _classify,
+    _export,
+    _live,
     _plugins,
     _simulate,
     _experiments,
@@ -121,7 +125,7 @@ def _expected(exc):
         return True
     # A RigError can only come from a command that imported the hardware
     # package; looking it up rather than importing it keeps this cheap.
-    errors = sys.modules.get("pdm2learn.hardware._errors")
+    errors = sys.modules.get("pdm2learn.exceptions")
     return isinstance(exc, getattr(errors, "RigError", ()))
 
 

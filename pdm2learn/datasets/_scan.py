@@ -39,10 +39,9 @@ from sklearn.utils import Bunch
 
 from pdm2learn.datasets import _scan_check
 from pdm2learn.datasets._scan_check import CHECKSUM, LOST_FRAMES, row_checksums
+from pdm2learn.exceptions import SalvageWarning, ScanFileDamaged, ScanFileInUse
 
 __all__ = [
-    "ScanFileDamaged",
-    "ScanFileInUse",
     "ScanLock",
     "ScanWaveforms",
     "ScanWriter",
@@ -60,14 +59,6 @@ _CHUNK_BYTES = 256 * 1024
 # process plus a reading rate far below any disk's, so only a hang exceeds it.
 _CHECK_SECONDS = 10.0
 _CHECK_BYTES_PER_S = 20e6
-
-
-class ScanFileDamaged(ValueError):
-    """A scan file is truncated, unreadable or holds shots that fail their checksum."""
-
-
-class ScanFileInUse(OSError):
-    """Another process holds the scan file's write lock."""
 
 
 class ScanLock:
@@ -392,6 +383,7 @@ def _open_for_append(path, salvage=False):
         warnings.warn(
             f"{path} was damaged ({problem}): rewritten with its {len(rows)} "
             f"intact shot(s), {report.n_rows - len(rows)} dropped.",
+            SalvageWarning,
             stacklevel=3,
         )
     try:
@@ -580,7 +572,7 @@ class ScanWaveforms:
             yield self[start : start + size]
 
 
-def load_scan(path, salvage=False):
+def load_scan(path, salvage=False) -> Bunch:
     """Read a scan file lazily, after checking its integrity.
 
     The check compares the file's size with the size its HDF5 superblock
@@ -652,6 +644,7 @@ def load_scan(path, salvage=False):
         warnings.warn(
             f"{path} is damaged ({problem}): returning its {len(rows)} intact "
             f"shot(s), {len(report.damaged)} dropped.",
+            SalvageWarning,
             stacklevel=2,
         )
     attrs = {k: _read_attr(v) for k, v in f.attrs.items()}
@@ -746,7 +739,7 @@ def _stored(array):
     return array
 
 
-def save_scan(path, data, **attrs):
+def save_scan(path, data, **attrs) -> Path:
     """Write shots to a scan file in one go.
 
     Parameters

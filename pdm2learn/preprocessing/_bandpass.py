@@ -1,11 +1,16 @@
 """Zero-phase band-pass filtering of waveforms."""
 
+from numbers import Integral, Real
+from typing import ClassVar, Self
+
 import numpy as np
 from scipy import signal
 from sklearn.base import BaseEstimator, OneToOneFeatureMixin, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from pdm2learn._validation import check_fs, squeeze_channel, validate_for_transform
+from pdm2learn._compat import sosfilt_rows
+from pdm2learn._validation import SAMPLE_RATE, squeeze_channel, validate_for_transform
+from pdm2learn.utils import Interval, Quantity
 
 __all__ = ["BandPassFilter"]
 
@@ -49,13 +54,21 @@ class BandPassFilter(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
     (3, 1000)
     """
 
+    # Corners in MHz or kHz by mistake lie below the range.
+    _parameter_constraints: ClassVar[dict] = {
+        "fs": [SAMPLE_RATE],
+        "low": [Quantity(Real, 1, None, closed="left", unit="Hz", typical=300e3)],
+        "high": [Quantity(Real, 1, None, closed="left", unit="Hz", typical=1.2e6)],
+        "order": [Interval(Integral, 1, None, closed="left")],
+    }
+
     def __init__(self, fs=10e6, low=300e3, high=1.2e6, order=4):
         self.fs = fs
         self.low = low
         self.high = high
         self.order = order
 
-    def fit(self, X, y=None):
+    def fit(self, X, y=None) -> Self:
         """Design the filter for the sample rate ``fs``.
 
         Parameters
@@ -69,15 +82,14 @@ class BandPassFilter(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         -------
         self : BandPassFilter
         """
+        self._validate_params()
         validate_data(self, squeeze_channel(X), dtype=[np.float64, np.float32])
-        fs = check_fs(self.fs)
+        fs = float(self.fs)
         if not 0 < self.low < self.high < fs / 2:
             raise ValueError(
                 f"Need 0 < low < high < fs/2, got low={self.low!r} Hz, "
                 f"high={self.high!r} Hz, fs/2={fs / 2:g} Hz."
             )
-        if int(self.order) != self.order or self.order < 1:
-            raise ValueError(f"order must be a positive integer, got {self.order!r}.")
         self.sos_ = signal.butter(
             int(self.order),
             [self.low, self.high],
@@ -89,7 +101,7 @@ class BandPassFilter(OneToOneFeatureMixin, TransformerMixin, BaseEstimator):
         self.zi_ = signal.sosfilt_zi(self.sos_)
         return self
 
-    def transform(self, X):
+    def transform(self, X) -> np.ndarray:
         """Filter each waveform.
 
         Parameters
@@ -137,46 +149,7 @@ def _filtfilt(sos, zi, x):
     if pad > 0:
         np.subtract(2 * x[:, :1], x[:, pad:0:-1], out=y[:, :pad])
         np.subtract(2 * x[:, -1:], x[:, -2 : -pad - 2 : -1], out=y[:, pad + length :])
-    _sosfilt_rows(sos, y, zi[None, :, :] * y[:, :1, None])
+    sosfilt_rows(sos, y, zi[None, :, :] * y[:, :1, None])
     y = np.ascontiguousarray(y[:, ::-1])  # the backward pass runs on a copy
-    _sosfilt_rows(sos, y, zi[None, :, :] * y[:, :1, None])
+    sosfilt_rows(sos, y, zi[None, :, :] * y[:, :1, None])
     return y[:, ::-1][:, pad : pad + length]
-
-
-def _sosfilt_rows(sos, y, state):
-    """``scipy.signal.sosfilt`` along the rows of ``y``, in place.
-
-    ``y`` is C-contiguous float64 of shape (n, n_samples) and ``state`` the
-    initial conditions of shape (n, n_sections, 2). On one waveform the public
-    function's argument handling costs twice its filtering, so the compiled
-    kernel behind it is called directly when this scipy has it.
-    """
-    if _sosfilt_kernel is not None:
-        _sosfilt_kernel(sos, y, state)
-    else:
-        y[...], _ = signal.sosfilt(sos, y, axis=1, zi=state.transpose(1, 0, 2))
-
-
-def _private_sosfilt_kernel():
-    """scipy's compiled sosfilt kernel, if this scipy has it and it behaves.
-
-    It is private to scipy (the kernel of ``signal.sosfilt`` since 1.2), so it
-    is used only after checking it against the public function on a small
-    signal; any change of name, signature or meaning falls back to the public
-    path.
-    """
-    try:
-        from scipy.signal._sosfilt import _sosfilt as kernel
-
-        sos = signal.butter(2, [0.1, 0.3], btype="bandpass", output="sos")
-        x = np.random.default_rng(0).standard_normal((2, 32))
-        state = np.ones((2, len(sos), 2))
-        expected, _ = signal.sosfilt(sos, x, axis=1, zi=state.transpose(1, 0, 2))
-        got = x.copy()
-        kernel(sos, got, state.copy())
-        return kernel if np.array_equal(got, expected) else None
-    except Exception:  # any failure at all means: do not use it
-        return None
-
-
-_sosfilt_kernel = _private_sosfilt_kernel()

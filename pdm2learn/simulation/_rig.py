@@ -27,11 +27,11 @@ from scipy.special import erf
 from sklearn.utils import check_random_state
 
 from pdm2learn import _layout
+from pdm2learn._layout import THETA_STD
 from pdm2learn.simulation._materials import get_material
+from pdm2learn.simulation._scaled_shots import scaled_shots
 
 __all__ = ["CalibrationRig", "filament_waveforms"]
-
-THETA_STD = float(np.deg2rad(0.05))  # rad, turntable precision
 
 
 def _unit(x):
@@ -121,7 +121,7 @@ class CalibrationRig:
         rot = _rotation(self.n, theta)
         return self.center + rot @ (base - self.center), rot @ direction
 
-    def tip_shot(self, stage, theta=0.0):
+    def tip_shot(self, stage, theta=0.0) -> tuple:
         """True distance (mm) and relative OA amplitude of tip shots.
 
         The horizontal filament stands on the turntable: at true angle
@@ -144,7 +144,7 @@ class CalibrationRig:
         inside = np.hypot(rho[:, None] + gx.ravel(), gy.ravel()) <= self.filament_radius
         return t, inside.astype(float) @ weight
 
-    def edge_shot(self, stage, theta):
+    def edge_shot(self, stage, theta) -> tuple:
         """True distance (mm) and relative OA amplitude of edge shots at angle θ."""
         stage = np.atleast_2d(stage)
         point, q = self._edge_line(theta)
@@ -173,7 +173,7 @@ class CalibrationRig:
         row_step=0.1,
         edge_depth=10.0,
         edge_height=5.0,
-    ):
+    ) -> pd.DataFrame:
         """Commanded stage positions of a calibration run.
 
         Tip frames: a ``tip_grid`` X–Z raster of ``tip_step`` spacing around
@@ -223,7 +223,7 @@ class CalibrationRig:
 
     def shoot(
         self, plan, stage_std=0.02, theta_std=THETA_STD, random_state=None
-    ):
+    ) -> np.ndarray:
         """True distances and OA amplitudes of a plan's shots, with motion noise.
 
         The stage reaches its commanded position with error ``stage_std`` (mm,
@@ -259,7 +259,7 @@ class CalibrationRig:
         depth_std=0.015,
         theta_std=THETA_STD,
         random_state=None,
-    ):
+    ) -> pd.DataFrame:
         """Centre points drawn directly with per-centre-point noise (fast mode).
 
         Each centre point is where the beam meets the tip, or an edge row's
@@ -325,16 +325,5 @@ def filament_waveforms(sensor, distance, amplitude, filament_radius, rng):
     waveforms : ndarray of shape (n, n_samples)
     """
     lead = get_material("graphite")
-    oa_gain, us_gain = sensor.oa_gain, sensor.us_gain
     us_share = np.clip(2 * filament_radius / 0.75, 0, 1) * amplitude**0.25
-    waveforms = np.empty((len(distance), sensor.n_samples))
-    try:
-        for i in range(len(distance)):
-            sensor.oa_gain = oa_gain * amplitude[i]
-            sensor.us_gain = us_gain * us_share[i]
-            waveforms[i] = sensor.acquire(
-                distance[i : i + 1], lead, random_state=rng
-            )[0]
-    finally:
-        sensor.oa_gain, sensor.us_gain = oa_gain, us_gain
-    return waveforms
+    return scaled_shots(sensor, distance, lead, amplitude, us_share, rng)

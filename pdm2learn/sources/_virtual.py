@@ -2,14 +2,17 @@
 
 import math
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pdm2learn._layout import THETA_STD
 from pdm2learn.sources._base import Source
 
-__all__ = ["VirtualRig"]
+if TYPE_CHECKING:
+    from pdm2learn.hardware import Scanner
 
-THETA_STD = math.radians(0.05)  # rad, the emulator's table positioning error
+__all__ = ["VirtualRig"]
 
 
 class _Pose:
@@ -245,7 +248,7 @@ class VirtualRig(Source):
                 )
         return self._built_scene
 
-    def scanner(self):
+    def scanner(self) -> "Scanner":
         if self._scanner is None:
             from pdm2learn.hardware import Scanner, Turntable
 
@@ -257,10 +260,10 @@ class VirtualRig(Source):
             )  # fmt: skip
         return self._scanner
 
-    def metadata(self):
+    def metadata(self) -> dict:
         return {"source": "virtual", "scene": self._scene().to_dict()}
 
-    def close(self):
+    def close(self) -> None:
         if self._scanner is not None:
             self._scanner.motion.close()
             self._scanner.sensor.close()

@@ -42,7 +42,7 @@ class References(NamedTuple):
     three: np.ndarray  # -1, 0, 1: the three lags of the sub-sample fit
 
     @classmethod
-    def build(cls, arrivals, pulses, centre, period):
+    def build(cls, arrivals, pulses, centre, period) -> "References":
         reach = int(np.ceil(1.5 * period))
         p = round(period)
         return cls(
@@ -57,7 +57,7 @@ class References(NamedTuple):
             three=np.array([-1, 0, 1]),
         )
 
-    def refine(self, waveforms, arrival, subsample):
+    def refine(self, waveforms, arrival, subsample) -> tuple[np.ndarray, ...]:
         """Second-pass arrivals (samples), normalised correlations and margins.
 
         The local reference matches the pulse's own shape, so its correlation
@@ -128,7 +128,9 @@ class References(NamedTuple):
         return tuple(out)
 
 
-def learn_references(waveforms, arrival, distance, n_references, length, period):
+def learn_references(
+    waveforms, arrival, distance, n_references, length, period
+) -> "References | None":
     """Average aligned training pulses into references along the range.
 
     Parameters
