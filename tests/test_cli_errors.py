@@ -121,6 +121,11 @@ USAGE_ERRORS = [
      "pdm2 simulate: error: the folder 'missing' of -o does not exist; create it "
      "or write elsewhere."),
     (["beam-profile", "--span", "0"], "argument --span: must be > 0 mm, got '0'"),
+    (["export", "s.h5"], "the following arguments are required: -o/--output"),
+    (["live", "s.h5", "--port", "70000"],
+     "argument --port: must be a TCP port 1-65535, got '70000'"),
+    (["live", "s.h5", "--interval", "0"],
+     "argument --interval: must be > 0 s, got '0'"),
     (["surface-angle", "--angles", "95"],
      "argument --angles: must be an angle in degrees within ±90, got '95'"),
 ]  # fmt: skip
@@ -142,7 +147,7 @@ def test_a_usage_error_is_refused_before_any_work(argv, message, tmp_path,
 
 
 def test_every_subcommand_has_an_error_case():
-    assert {argv[0] for argv, _ in USAGE_ERRORS} >= set(_subcommands()) - {"export"}
+    assert {argv[0] for argv, _ in USAGE_ERRORS} >= set(_subcommands())
 
 
 def test_every_option_has_help_and_shows_its_default():

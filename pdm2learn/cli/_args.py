@@ -89,6 +89,14 @@ def at_least(least):
 count = at_least(1)
 
 
+def tcp_port(text):
+    """A TCP port to listen on: 1–65535."""
+    value = number(text, int)
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be a TCP port 1-65535, got {text!r}")
+    return value
+
+
 def n_jobs(text):
     """joblib's ``n_jobs``: processes (>= 1), or -1 for every core, -2 all but one."""
     value = number(text, int)

@@ -3,6 +3,8 @@
 import sys
 import time
 
+from pdm2learn.cli._args import positive, tcp_port
+
 __all__ = ["add_parsers"]
 
 
@@ -50,7 +52,7 @@ def add_parsers(commands, parents):
         "'pdm2learn[live]'.",
     )  # fmt: skip
     p.add_argument("scan", help="scan file (.h5), being recorded or finished")
-    p.add_argument("--port", type=int, default=8765, help="TCP port (default 8765)")
+    p.add_argument("--port", type=tcp_port, default=8765, help="TCP port")
     p.add_argument("--host", default="127.0.0.1",
                    help="address to listen on (0.0.0.0: other machines too)")
     p.add_argument("--ranging", metavar="MODEL",
@@ -60,7 +62,7 @@ def add_parsers(commands, parents):
                    "the turntable frame")  # fmt: skip
     p.add_argument("--classifier", metavar="MODEL",
                    help="material classifier (pdm2 classify): adds /pdm2/material")
-    p.add_argument("--interval", type=float, default=0.2,
+    p.add_argument("--interval", type=positive("s"), default=0.2,
                    help="seconds between looks at the file")  # fmt: skip
     p.add_argument("--no-wait", action="store_true",
                    help="start sending at once instead of at the first subscriber")
