@@ -8,18 +8,29 @@ anything runs.
 import argparse
 import json
 import math
+from pathlib import Path
 
 __all__ = [
+    "FIGURE_SUFFIXES",
     "UsageError",
     "angle",
     "assignment",
+    "at_least",
     "count",
     "feedrate",
     "json_object",
+    "n_jobs",
+    "nonnegative",
     "number",
     "number_list",
+    "output_file",
+    "plugin",
     "positive",
 ]
+
+# What matplotlib's Agg canvas writes (Figure.savefig picks it by the suffix).
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".tif", ".tiff",
+                   ".webp", ".eps", ".ps")  # fmt: skip
 
 
 class UsageError(Exception):
@@ -47,12 +58,94 @@ def positive(unit):
     return parse
 
 
-def count(text):
-    """An integer >= 1."""
+def nonnegative(unit=""):
+    """A type for finite numbers >= 0 in ``unit`` (none for a factor)."""
+
+    def parse(text):
+        value = number(text, float)
+        if not (math.isfinite(value) and value >= 0):
+            where = f" {unit}" if unit else ""
+            raise argparse.ArgumentTypeError(f"must be >= 0{where}, got {text!r}")
+        return value
+
+    return parse
+
+
+def at_least(least):
+    """A type for integers >= ``least``."""
+
+    def parse(text):
+        value = number(text, int)
+        if value < least:
+            raise argparse.ArgumentTypeError(
+                f"must be an integer >= {least}, got {text!r}"
+            )
+        return value
+
+    return parse
+
+
+# An integer >= 1: how many (records, trials, repeats).
+count = at_least(1)
+
+
+def tcp_port(text):
+    """A TCP port to listen on: 1–65535."""
     value = number(text, int)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be a TCP port 1-65535, got {text!r}")
     return value
+
+
+def n_jobs(text):
+    """joblib's ``n_jobs``: processes (>= 1), or -1 for every core, -2 all but one."""
+    value = number(text, int)
+    if value == 0:
+        raise argparse.ArgumentTypeError(
+            "must be a number of processes >= 1, or -1 for every core, got '0'"
+        )
+    return value
+
+
+def output_file(*suffixes):
+    """A type for a file to write: named with one of ``suffixes``, in a folder
+    that exists — checked before any work, not after it."""
+
+    def parse(text):
+        path = Path(text)
+        if path.suffix.lower() not in suffixes:
+            raise argparse.ArgumentTypeError(
+                f"must end in {' or '.join(suffixes)} (the format is chosen by "
+                f"the extension), got {text!r}"
+            )
+        if not path.parent.is_dir():
+            raise argparse.ArgumentTypeError(
+                f"the folder {str(path.parent)!r} does not exist; create it or "
+                f"write elsewhere, got {text!r}"
+            )
+        return text
+
+    return parse
+
+
+def plugin(stage):
+    """A type for the name of an installed plugin of ``stage`` (``pdm2 plugins``).
+
+    Reads package metadata only; the plugin is imported when the command runs.
+    """
+
+    def parse(text):
+        from pdm2learn.plugins import available
+
+        names = available(stage)
+        if text not in names:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not an installed {stage} plugin; installed: "
+                f"{', '.join(names) or 'none'} (pdm2 plugins lists them)"
+            )
+        return text
+
+    return parse
 
 
 def angle(text):
