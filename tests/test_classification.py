@@ -474,7 +474,11 @@ def test_series_beyond_any_physical_scale_raise():
 def test_max_window_parsed_as_window_size(bad):
     # One rule for both: an int in samples or a float fraction of the length.
     X, y = np.random.default_rng(0).normal(size=(6, 40)), np.repeat([0, 1], 3)
-    with pytest.raises(ValueError, match=r"max_window. parameter of BOSSEnsemble must be an int in the range \[2, inf\) or a float in the range \(0.0, 1.0\]"):
+    message = (
+        r"max_window. parameter of BOSSEnsemble must be an int in the range "
+        r"\[2, inf\) or a float in the range \(0.0, 1.0\]"
+    )
+    with pytest.raises(ValueError, match=message):
         BOSSEnsemble(max_window=bad).fit(X, y)
     grid = BOSSEnsemble(min_window=4, max_window=0.5)._window_grid(40)
     assert grid[-1] == 20
