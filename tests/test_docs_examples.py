@@ -15,17 +15,18 @@ ROOT = Path(__file__).resolve().parents[1]
 DOCUMENTS = sorted([ROOT / "README.md", *(ROOT / "docs").glob("*.md")])
 
 
-# The user guide's page of each stage, each with an example a reader can run.
-STAGE_PAGES = [
+# The user guide's pages, each with an example a reader can run.
+GUIDE_PAGES = [
     "ranging.md", "rectification.md", "classification.md", "calibration.md",
-    "reconstruction.md", "hardware.md", "physics.md",
+    "reconstruction.md", "hardware.md", "physics.md", "workflow.md", "shots.md",
+    "protocol.md", "experiments.md", "interop.md",
 ]  # fmt: skip
 
 
 def test_the_examples_are_found():
     blocks = {p.name: python_blocks(p) for p in DOCUMENTS}
     assert blocks["README.md"], "the README shows how to use the package"
-    for page in STAGE_PAGES:
+    for page in GUIDE_PAGES:
         assert blocks[page], f"docs/{page} has no example"
 
 
