@@ -6,12 +6,13 @@ import typing
 
 import pytest
 
-# The subpackages whose __all__ is the public API. pdm2learn.workflow and the
-# console script (pdm2learn.cli) are not listed yet: both are being reworked.
+# The subpackages whose __all__ is the public API (the console script,
+# pdm2learn.cli, has none: its API is the command line).
 ANNOTATED = [
     "preprocessing", "tof", "rectification", "fusion", "pipeline",
     "classification", "calibration", "reconstruction", "hardware", "sources",
-    "datasets", "simulation", "experiments", "plugins", "acoustics", "interop", "utils",
+    "datasets", "simulation", "experiments", "plugins", "acoustics", "interop",
+    "utils", "workflow",
 ]  # fmt: skip
 
 

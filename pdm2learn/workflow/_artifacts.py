@@ -2,8 +2,12 @@
 
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import joblib
+
+if TYPE_CHECKING:
+    from sklearn.base import BaseEstimator
 
 __all__ = ["load_model", "save_model"]
 
@@ -11,7 +15,7 @@ FORMAT = "pdm2learn-model"
 KINDS = ("ranging", "classifier")
 
 
-def save_model(model, path, kind, **info):
+def save_model(model, path, kind, **info) -> Path:
     """Write a fitted model with its provenance (joblib).
 
     Parameters
@@ -42,7 +46,7 @@ def save_model(model, path, kind, **info):
     return path
 
 
-def load_model(path, kind):
+def load_model(path, kind) -> "BaseEstimator":
     """Read a model written by :func:`save_model`, checking that it is a ``kind``.
 
     Only load files you trust: joblib files can run code when loaded.

@@ -9,7 +9,9 @@ from pdm2learn.workflow._scans import as_scan, check_same_rate, select
 __all__ = ["calibrate"]
 
 
-def calibrate(scan, ranging, threshold=0.5, calibrator="turntable", **params):
+def calibrate(
+    scan, ranging, threshold=0.5, calibrator="turntable", **params
+) -> Bunch:
     """Beam direction, turntable axis and centre from a calibration scan.
 
     The paper's chain: the ``tip`` and ``edge`` shots (``ScanPlan.calibration``)

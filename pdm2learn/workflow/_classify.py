@@ -18,7 +18,7 @@ __all__ = ["predict_materials", "train_classifier"]
 
 def train_classifier(scan, classifier="boss-ensemble", window=(50e-6, 180e-6),
                      cv=5, n_jobs=None, random_state=None, progress=None,
-                     **params):  # fmt: skip
+                     **params) -> Bunch:  # fmt: skip
     """Cross-validate and fit a classifier on the ``material`` shots of a scan.
 
     The classes are the shots' ``label`` (``ScanPlan.materials``). The model
@@ -108,7 +108,7 @@ def _fold(model, X, y, train, test):
     return test, clone(model).fit(X[train], y[train]).predict(X[test])
 
 
-def predict_materials(scan, model):
+def predict_materials(scan, model) -> pd.DataFrame:
     """Predict the target of every ``material`` shot of a scan.
 
     Parameters

@@ -47,7 +47,8 @@ def _angle(a, b):
 
 def run_job(folder, *, source="emulated", object="steel_bottle", records=20,
             classifier="boss", calibrator="turntable", reconstructor="default",
-            seed=0, progress=None, log=print, **source_options):  # fmt: skip
+            seed=0, progress=None, log=print,
+            **source_options) -> dict:  # fmt: skip
     """Record and process the paper's experiments on a rig with a scene.
 
     Four scans, each of its own scene: a ranging sweep of a flat aluminium

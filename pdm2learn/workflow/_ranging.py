@@ -1,14 +1,21 @@
 """Fitting the ranging pipeline on a labelled ranging scan (paper §V-B)."""
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from pdm2learn.pipeline import make_ranging_pipeline
 from pdm2learn.workflow._scans import as_scan, select
 
+if TYPE_CHECKING:
+    from sklearn.pipeline import Pipeline
+
 __all__ = ["fit_ranging"]
 
 
-def fit_ranging(scan, tof="cross-correlation", rectifier="polynomial", **params):
+def fit_ranging(
+    scan, tof="cross-correlation", rectifier="polynomial", **params
+) -> "Pipeline":
     """The ranging pipeline fitted on the ``ranging`` shots of a scan.
 
     The targets are the shots' commanded ``distance`` (the labels of a

@@ -19,7 +19,7 @@ _BATCH = 256
 
 
 def reconstruct(scan, ranging, calibrator, contour=None, reconstructor="default",
-                progress=None, **params):  # fmt: skip
+                progress=None, **params) -> Bunch:  # fmt: skip
     """Object-frame points and contours of the ``object`` shots of a scan.
 
     Parameters
