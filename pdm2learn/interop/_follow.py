@@ -58,10 +58,16 @@ def follow_scan(path, interval=0.2, stop=None) -> "Iterator[tuple]":
                     "pdm2 scan -o writes."
                 ) from None
             time.sleep(interval)
-    if f.attrs.get("format") != FORMAT:
-        f.close()
-        raise ValueError(f"{path} is not a pdm2learn scan file (no format="
-                         f"'{FORMAT}' attribute).")  # fmt: skip
+            continue
+        if f.attrs.get("format") != FORMAT or not len(f):
+            # A file caught while its writer creates it has no metadata or
+            # datasets yet; only a finished one without them is no scan.
+            f.close()
+            f = None
+            if not _writer_active(path):
+                raise ValueError(f"{path} is not a pdm2learn scan file (no "
+                                 f"format='{FORMAT}' attribute).")  # fmt: skip
+            time.sleep(interval)
     with f:
         attrs = {k: _read_attr(v) for k, v in f.attrs.items()}
         datasets = {name: ds for name, ds in f.items() if name != LOST_FRAMES}
