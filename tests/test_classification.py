@@ -34,14 +34,39 @@ from pdm2learn.classification._leave_one_out import (
     set_distances,
 )
 from pdm2learn.classification._sfa import (
+    _codes,
+    _prefixes,
+    equi_depth,
     fourier_values,
-    learn_breakpoints,
     symbolize,
-    value_codes,
-    word_codes,
     word_strings,
 )
 from pdm2learn.datasets import load_ts, make_materials
+
+
+# Plain references for the compiled word kernels.
+def learn_breakpoints(values, window, alphabet_size):
+    """Equi-depth breakpoints over the disjoint windows of all-window values."""
+    return equi_depth(values[:, ::window], window, alphabet_size)
+
+
+def word_codes(symbols, alphabet_size, lengths):
+    """Words as base-``alphabet_size`` numbers of their symbols, per length."""
+    longest = max(lengths)
+    powers = alphabet_size ** np.arange(longest - 1, -1, -1, dtype=np.int64)
+    code = symbols[..., :longest] @ powers
+    return {length: code // alphabet_size ** (longest - length) for length in lengths}
+
+
+def value_codes(values, breakpoints, alphabet_size, lengths):
+    """The compiled kernel on given Fourier values (no scaling, no conjugation)."""
+    longest = max(lengths)
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    code = _codes(values, 0, longest, np.ones(values.shape[:2]),
+                  np.zeros(values.shape[0]), False, 0.0,
+                  np.ascontiguousarray(breakpoints[:longest]), alphabet_size)  # fmt: skip
+    return _prefixes(code, alphabet_size, longest, lengths)
+
 
 UCR = pathlib.Path(sktime.__file__).parent / "datasets" / "data"
 R2 = 2 * np.sqrt(2)
@@ -134,9 +159,17 @@ def test_sfa_parameter_errors():
         SFA(window_size=5).fit(X)
     with pytest.raises(ValueError, match="longer than the 10-sample series"):
         SFA(window_size=11, word_length=2).fit(X)
-    with pytest.raises(ValueError, match=r"window_size must be an int \(samples\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"The 'window_size' parameter of SFA must be an int in the range "
+        r"\[2, inf\) or a float in the range \(0.0, 1.0\]. Got 1.5 instead.",
+    ):
         SFA(window_size=1.5).fit(X)
-    with pytest.raises(ValueError, match="alphabet_size must be an integer >= 2"):
+    with pytest.raises(
+        ValueError,
+        match=r"The 'alphabet_size' parameter of SFA must be an int in the range "
+        r"\[2, inf\). Got 1 instead.",
+    ):
         SFA(window_size=5, word_length=2, alphabet_size=1).fit(X)
 
 
@@ -383,10 +416,24 @@ def test_ensemble_parameter_errors():
     with pytest.raises(ValueError, match="min_window=20 must be between 2 and the "
                        "longest window, 12 samples"):  # fmt: skip
         BOSSEnsemble(min_window=20).fit(X, y)
-    with pytest.raises(ValueError, match=r"threshold must be in \(0, 1\]"):
+    with pytest.raises(
+        ValueError,
+        match=r"The 'threshold' parameter of BOSSEnsemble must be a float in the "
+        r"range \(0.0, 1.0\]. Got 1.5 instead.",
+    ):
         BOSSEnsemble(threshold=1.5).fit(X, y)
-    with pytest.raises(ValueError, match="window_step must be an int >= 1"):
+    with pytest.raises(
+        ValueError,
+        match=r"The 'window_step' parameter of BOSSEnsemble must be an int in the "
+        r"range \[1, inf\) or None. Got 0 instead.",
+    ):
         BOSSEnsemble(window_step=0).fit(X, y)
+    with pytest.raises(
+        ValueError,
+        match=r"The 'max_window' parameter of BOSSEnsemble must be an int in the "
+        r"range \[2, inf\) or a float in the range \(0.0, 1.0\]. Got 'all'",
+    ):
+        BOSSEnsemble(max_window="all").fit(X, y)
 
 
 def test_breakpoints_skip_duplicates_like_schaefer():
@@ -446,3 +493,17 @@ def test_series_beyond_any_physical_scale_raise():
     X = np.random.default_rng(0).standard_normal((6, 64)) * 1e160
     with pytest.raises(ValueError, match=r"The series hold values up to .*rescale"):
         SFA(window_size=16).fit(X)
+
+
+@pytest.mark.parametrize("bad", [0.0, 1.5, True, "long"])
+def test_max_window_parsed_as_window_size(bad):
+    # One rule for both: an int in samples or a float fraction of the length.
+    X, y = np.random.default_rng(0).normal(size=(6, 40)), np.repeat([0, 1], 3)
+    message = (
+        r"max_window. parameter of BOSSEnsemble must be an int in the range "
+        r"\[2, inf\) or a float in the range \(0.0, 1.0\]"
+    )
+    with pytest.raises(ValueError, match=message):
+        BOSSEnsemble(max_window=bad).fit(X, y)
+    grid = BOSSEnsemble(min_window=4, max_window=0.5)._window_grid(40)
+    assert grid[-1] == 20

@@ -1,6 +1,7 @@
 """Symbolic Fourier Approximation (SFA) of sliding windows (Schäfer 2015)."""
 
 import numbers
+from typing import ClassVar, Self
 
 import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
@@ -8,6 +9,7 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 
 from pdm2learn._validation import check_magnitude, squeeze_channel
 from pdm2learn.classification._jit import jit
+from pdm2learn.utils import Interval, RealNotInt
 
 __all__ = ["SFA"]
 
@@ -30,17 +32,34 @@ def check_series(estimator, X, reset):
     return X
 
 
+# The word parameters of SFA, BOSS and BOSSClassifier.
+WORD_CONSTRAINTS = {
+    # Samples, or a fraction of the series length.
+    "window_size": [
+        Interval(numbers.Integral, 2, None, closed="left"),
+        Interval(RealNotInt, 0, 1, closed="right"),
+    ],
+    "word_length": [Interval(numbers.Integral, 1, None, closed="left")],
+    "alphabet_size": [Interval(numbers.Integral, 2, None, closed="left")],
+    "norm_mean": ["boolean"],
+}
+
+
+def window_samples(value, n_timepoints):
+    """Samples from an int (samples) or a float in (0, 1] (fraction of the series).
+
+    ``value`` has passed its parameter constraints. A fraction is rounded to
+    whole samples, and to at least 2: the shortest window that has a Fourier
+    coefficient beyond the mean.
+    """
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    return max(2, round(value * n_timepoints))
+
+
 def resolve_window(window_size, n_timepoints):
-    """Window length in samples from an int (samples) or a float (fraction)."""
-    if isinstance(window_size, numbers.Integral) and not isinstance(window_size, bool):
-        window = int(window_size)
-    elif isinstance(window_size, numbers.Real) and 0 < window_size <= 1:
-        window = max(2, round(window_size * n_timepoints))
-    else:
-        raise ValueError(
-            "window_size must be an int (samples) or a float in (0, 1] (fraction "
-            f"of the series length), got {window_size!r}."
-        )
+    """Window length in samples of a ``window_size`` parameter, checked."""
+    window = window_samples(window_size, n_timepoints)
     if window < 2:
         raise ValueError(f"window_size must be at least 2 samples, got {window}.")
     if window > n_timepoints:
@@ -214,7 +233,18 @@ def select_values(coefficients, n_values, norm_mean):
     return values
 
 
-def learn_breakpoints(values, window, alphabet_size):
+def coefficient_breakpoints(coefficients, n_values, norm_mean, alphabet_size):
+    """:func:`equi_depth` of :func:`select_values` of the coefficients.
+
+    Only the disjoint windows' values are formed.
+    """
+    coefs, std, offset, window = coefficients
+    disjoint = (coefs[:, ::window], std[:, ::window], offset, window)
+    return equi_depth(select_values(disjoint, n_values, norm_mean), window,
+                      alphabet_size)  # fmt: skip
+
+
+def equi_depth(disjoint, window, alphabet_size):
     """Equi-depth (multiple coefficient binning) breakpoints of each value.
 
     As in Schäfer's reference implementation (``SFA.fitWindowing`` and
@@ -228,35 +258,16 @@ def learn_breakpoints(values, window, alphabet_size):
 
     Parameters
     ----------
-    values : ndarray of shape (n_series, n_windows, n_values)
-        Fourier values of every window (stride 1), from :func:`fourier_values`.
+    disjoint : ndarray of shape (n_series, n_disjoint_windows, n_values)
+        Fourier values of the disjoint windows.
     window : int
-        Window length in samples (the stride of the disjoint windows).
+        Window length in samples.
     alphabet_size : int
 
     Returns
     -------
     breakpoints : ndarray of shape (n_values, alphabet_size - 1)
-        In the units of ``values`` (the rounding is undone).
-    """
-    return equi_depth(values[:, ::window], window, alphabet_size)
-
-
-def coefficient_breakpoints(coefficients, n_values, norm_mean, alphabet_size):
-    """:func:`learn_breakpoints` of :func:`select_values` of the coefficients.
-
-    Only the disjoint windows' values are formed.
-    """
-    coefs, std, offset, window = coefficients
-    disjoint = (coefs[:, ::window], std[:, ::window], offset, window)
-    return equi_depth(select_values(disjoint, n_values, norm_mean), window,
-                      alphabet_size)  # fmt: skip
-
-
-def equi_depth(disjoint, window, alphabet_size):
-    """:func:`learn_breakpoints` from the values of the disjoint windows only.
-
-    ``disjoint`` has shape (n_series, n_disjoint_windows, n_values).
+        In the units of the values (the rounding is undone).
     """
     root = np.sqrt(window)
     flat = disjoint.reshape(-1, disjoint.shape[-1])
@@ -269,7 +280,7 @@ def equi_depth(disjoint, window, alphabet_size):
 
 @jit
 def _equi_depth_ranks(ordered, first_ranks):
-    """Breakpoints of each row of sorted values (see :func:`learn_breakpoints`).
+    """Breakpoints of each row of sorted values (see :func:`equi_depth`).
 
     ``first_ranks[a − 1]`` is ``⌈a·M/c⌉``.
     """
@@ -304,33 +315,8 @@ def symbolize(values, breakpoints, dtype=np.int64):
     return symbols
 
 
-def value_codes(values, breakpoints, alphabet_size, lengths):
-    """``word_codes(symbolize(values, breakpoints), alphabet_size, lengths)``.
-
-    Parameters
-    ----------
-    values : ndarray of shape (n_series, n_windows, n_values)
-    breakpoints : ndarray of shape (n_values, alphabet_size - 1)
-    alphabet_size : int
-    lengths : list of int
-        Word lengths, at most ``n_values``.
-
-    Returns
-    -------
-    codes : dict
-        ``{l: ndarray of int64}``, as :func:`word_codes`.
-    """
-    longest = max(lengths)
-    values = np.ascontiguousarray(values, dtype=np.float64)
-    edges = np.ascontiguousarray(breakpoints[:longest])
-    code = _codes(values, 0, longest, np.ones(values.shape[:2]),
-                  np.zeros(values.shape[0]), False, 0.0, edges,
-                  alphabet_size)  # fmt: skip
-    return _prefixes(code, alphabet_size, longest, lengths)
-
-
 def coefficient_codes(coefficients, breakpoints, alphabet_size, lengths, norm_mean):
-    """``value_codes(select_values(coefficients, …), …)`` in one pass.
+    """Word codes of the windows, from their coefficients, in one pass.
 
     The Fourier values are formed, window by window, as :func:`select_values`
     forms them and symbolised at once: no array of values is stored.
@@ -392,23 +378,6 @@ def _prefixes(code, alphabet_size, longest, lengths):
     return {length: code // alphabet_size ** (longest - length) for length in lengths}
 
 
-def word_codes(symbols, alphabet_size, lengths):
-    """Integer codes of the words made of the first ``l`` symbols, each l.
-
-    A word is its symbols read as a base-``alphabet_size`` number, first symbol
-    most significant, so a shorter word is a prefix: ``code_l = code_L // c^(L−l)``.
-
-    Returns
-    -------
-    codes : dict
-        ``{l: ndarray of int64}`` for each ``l`` in ``lengths``.
-    """
-    longest = max(lengths)
-    powers = alphabet_size ** np.arange(longest - 1, -1, -1, dtype=np.int64)
-    code = symbols[..., :longest] @ powers
-    return {length: code // alphabet_size ** (longest - length) for length in lengths}
-
-
 def word_strings(codes, alphabet_size, word_length):
     """Letters ('a' = symbol 0) of word codes, as a 1-D array of str."""
     codes = np.asarray(codes, dtype=np.int64)
@@ -429,8 +398,7 @@ class SFA(TransformerMixin, BaseEstimator):
     ``X_1`` with ``norm_mean`` (the first coefficient is dropped).
     ``fit`` learns, for each value position separately, the equi-depth
     breakpoints over the disjoint windows of the training series (multiple
-    coefficient binning, MCB, as in Schäfer's implementation, see
-    :func:`learn_breakpoints`); each value is
+    coefficient binning, MCB, as in Schäfer's implementation); each value is
     then replaced by its bin, a symbol from an alphabet of ``alphabet_size``
     letters. The Fourier coefficients of all windows are
     computed at once (see :func:`fourier_values`), in float64 whatever the
@@ -466,13 +434,15 @@ class SFA(TransformerMixin, BaseEstimator):
     (2, 33)
     """
 
+    _parameter_constraints: ClassVar[dict] = WORD_CONSTRAINTS
+
     def __init__(self, window_size=10, word_length=8, alphabet_size=4, norm_mean=True):
         self.window_size = window_size
         self.word_length = word_length
         self.alphabet_size = alphabet_size
         self.norm_mean = norm_mean
 
-    def fit(self, X, y=None):
+    def fit(self, X, y=None) -> Self:
         """Learn the MCB breakpoints from the disjoint training windows.
 
         Parameters
@@ -486,6 +456,7 @@ class SFA(TransformerMixin, BaseEstimator):
         -------
         self : SFA
         """
+        self._validate_params()
         X = check_series(self, X, reset=True)
         self.window_size_ = resolve_window(self.window_size, X.shape[1])
         check_word(self.word_length, self.alphabet_size, self.window_size_,
@@ -500,7 +471,7 @@ class SFA(TransformerMixin, BaseEstimator):
         return window_coefficients(X, self.window_size_,
                                    n_coefficients(self.word_length, self.norm_mean))
 
-    def symbols(self, X):
+    def symbols(self, X) -> np.ndarray:
         """Symbols of every window, shape (n_series, n_windows, word_length).
 
         Parameters
@@ -518,7 +489,7 @@ class SFA(TransformerMixin, BaseEstimator):
         values = fourier_values(X, self.window_size_, self.word_length, self.norm_mean)
         return symbolize(values, self.breakpoints_)
 
-    def transform(self, X):
+    def transform(self, X) -> np.ndarray:
         """Word of every sliding window, as an integer code.
 
         Parameters
@@ -527,7 +498,7 @@ class SFA(TransformerMixin, BaseEstimator):
 
         Returns
         -------
-        words : ndarray of shape (n_series, n_timepoints - window_size_ + 1)
+        words : ndarray of shape ``(n_series, n_timepoints - window_size_ + 1)``
             int64 codes: the symbols read as a base-``alphabet_size`` number, first
             symbol most significant (e.g. with 4 letters "bad" = 1·16 + 0·4 + 3).
             :func:`word_strings` turns them into letters.

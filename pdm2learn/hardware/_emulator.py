@@ -22,9 +22,11 @@ import math
 import threading
 import time
 from dataclasses import dataclass
+from typing import Self
 
 import numpy as np
 
+from pdm2learn._layout import THETA_STD
 from pdm2learn.hardware._emulated_marlin import FLAVOURS, EmulatedMarlin
 from pdm2learn.hardware._emulated_sensor import EmulatedSensorController
 from pdm2learn.simulation import RigScene, make_scene
@@ -32,8 +34,6 @@ from pdm2learn.simulation import RigScene, make_scene
 __all__ = ["Faults", "RigEmulator"]
 
 logger = logging.getLogger("pdm2learn.hardware.emulator")
-
-THETA_STD = math.radians(0.05)  # rad
 
 
 @dataclass
@@ -202,13 +202,13 @@ class RigEmulator:
     def __exit__(self, *exc):
         self.stop()
 
-    def start(self):
+    def start(self) -> Self:
         """Start serving both devices; returns self."""
         self._motion.start()
         self._sensor.start()
         return self
 
-    def stop(self):
+    def stop(self) -> None:
         """Stop serving and close the pseudo-terminals."""
         self.stopping.set()
         for device in (self._motion, self._sensor):
@@ -216,23 +216,23 @@ class RigEmulator:
                 device.join(timeout=2.0)
             device.close()
 
-    def reset(self):
+    def reset(self) -> None:
         """Inject a reset of the motion board (as a DTR pulse would)."""
         self._motion.reboot()
 
-    def disconnect(self):
+    def disconnect(self) -> None:
         """Close both ports, as if the USB cables were pulled."""
         self._motion.close()
         self._sensor.close()
 
-    def record(self, event, text, **fields):
+    def record(self, event, text, **fields) -> None:
         """Append an event to :attr:`log` (thread-safe)."""
         entry = {"event": event, "text": text, "time": time.time(), **fields}
         with self._lock:
             self.log.append(entry)
         logger.debug("%s %s %s", event, text, fields or "")
 
-    def events(self, event):
+    def events(self, event) -> list:
         """Log entries of one kind."""
         with self._lock:
             return [e for e in self.log if e["event"] == event]
@@ -242,7 +242,7 @@ class RigEmulator:
         """Commanded turntable angle in rad (E moves not refused), without error."""
         return math.radians(self._motion.table_units * self.degrees_per_unit)
 
-    def true_pose(self, t=None):
+    def true_pose(self, t=None) -> np.ndarray:
         """True head position (mm) and table angle (rad) at ``time.monotonic()`` t.
 
         Returns

@@ -7,9 +7,10 @@ from importlib.metadata import entry_points
 
 from sklearn.base import BaseEstimator
 
+from pdm2learn.exceptions import PluginLoadError
+
 __all__ = [
     "STAGES",
-    "PluginLoadError",
     "available",
     "describe",
     "load",
@@ -30,15 +31,6 @@ _GROUP_PREFIX = "pdm2learn."
 # Our own distribution wins name clashes so that installing a third-party
 # package can never silently replace a built-in method.
 _HOST_DISTRIBUTION = "pdm2learn"
-
-
-class PluginLoadError(ImportError):
-    """A registered plugin could not be imported or is not an estimator class.
-
-    The message names the stage, the plugin, its ``module:attr`` target and
-    the distribution that registered it; the original exception, if any, is
-    chained as ``__cause__``.
-    """
 
 
 def _group(stage):
@@ -96,7 +88,7 @@ def _discover(group):
     return found
 
 
-def refresh():
+def refresh() -> None:
     """Forget discovered plugins so the next call rescans installed packages.
 
     Call this after installing or removing a plugin package in a running
@@ -108,7 +100,7 @@ def refresh():
     importlib.invalidate_caches()
 
 
-def available(stage):
+def available(stage) -> list:
     """Names of the plugins registered for a pipeline stage.
 
     Only package metadata is read; no plugin module is imported.
@@ -132,7 +124,7 @@ def available(stage):
     return sorted(_discover(_group(stage)))
 
 
-def describe(stage):
+def describe(stage) -> list:
     """Name, target and providing distribution of every plugin of a stage.
 
     Like :func:`available`, this imports no plugin module.
@@ -158,7 +150,7 @@ def describe(stage):
     ]
 
 
-def load(stage, name):
+def load(stage, name) -> type:
     """Import one plugin and return its estimator class.
 
     Only the module of the requested plugin is imported.
@@ -223,7 +215,7 @@ def _base_class(group):
     return BaseEstimator, "sklearn.base.BaseEstimator"
 
 
-def load_all(stage):
+def load_all(stage) -> dict:
     """Import every plugin of a stage, skipping broken ones.
 
     Parameters
