@@ -55,7 +55,7 @@ def word_codes(symbols, alphabet_size, lengths):
     longest = max(lengths)
     powers = alphabet_size ** np.arange(longest - 1, -1, -1, dtype=np.int64)
     code = symbols[..., :longest] @ powers
-    return {length: code // alphabet_size ** (longest - length) for length in lengths}
+    return {n: code // alphabet_size ** (longest - n) for n in lengths}
 
 
 def value_codes(values, breakpoints, alphabet_size, lengths):
