@@ -62,9 +62,10 @@ def value_codes(values, breakpoints, alphabet_size, lengths):
     """The compiled kernel on given Fourier values (no scaling, no conjugation)."""
     longest = max(lengths)
     values = np.ascontiguousarray(values, dtype=np.float64)
+    edges = np.ascontiguousarray(breakpoints[:longest])
     code = _codes(values, 0, longest, np.ones(values.shape[:2]),
-                  np.zeros(values.shape[0]), False, 0.0,
-                  np.ascontiguousarray(breakpoints[:longest]), alphabet_size)  # fmt: skip
+                  np.zeros(values.shape[0]), False, 0.0, edges,
+                  alphabet_size)  # fmt: skip
     return _prefixes(code, alphabet_size, longest, lengths)
 
 
