@@ -34,14 +34,40 @@ from pdm2learn.classification._leave_one_out import (
     set_distances,
 )
 from pdm2learn.classification._sfa import (
+    _codes,
+    _prefixes,
+    equi_depth,
     fourier_values,
-    learn_breakpoints,
     symbolize,
-    value_codes,
-    word_codes,
     word_strings,
 )
 from pdm2learn.datasets import load_ts, make_materials
+
+
+# Plain references for the compiled word kernels.
+def learn_breakpoints(values, window, alphabet_size):
+    """Equi-depth breakpoints over the disjoint windows of all-window values."""
+    return equi_depth(values[:, ::window], window, alphabet_size)
+
+
+def word_codes(symbols, alphabet_size, lengths):
+    """Words as base-``alphabet_size`` numbers of their symbols, per length."""
+    longest = max(lengths)
+    powers = alphabet_size ** np.arange(longest - 1, -1, -1, dtype=np.int64)
+    code = symbols[..., :longest] @ powers
+    return {n: code // alphabet_size ** (longest - n) for n in lengths}
+
+
+def value_codes(values, breakpoints, alphabet_size, lengths):
+    """The compiled kernel on given Fourier values (no scaling, no conjugation)."""
+    longest = max(lengths)
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    edges = np.ascontiguousarray(breakpoints[:longest])
+    code = _codes(values, 0, longest, np.ones(values.shape[:2]),
+                  np.zeros(values.shape[0]), False, 0.0, edges,
+                  alphabet_size)  # fmt: skip
+    return _prefixes(code, alphabet_size, longest, lengths)
+
 
 UCR = pathlib.Path(sktime.__file__).parent / "datasets" / "data"
 R2 = 2 * np.sqrt(2)

@@ -7,7 +7,6 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils import check_random_state
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
-from threadpoolctl import threadpool_limits
 
 from pdm2learn._validation import squeeze_channel
 from pdm2learn.classification._boss import (
@@ -20,9 +19,8 @@ from pdm2learn.classification._leave_one_out import leave_one_out_accuracy
 from pdm2learn.classification._sfa import (
     WORD_CONSTRAINTS,
     check_series,
+    coefficient_codes,
     n_coefficients,
-    select_values,
-    value_codes,
     window_coefficients,
 )
 
@@ -144,10 +142,11 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
 
     def _words_of(self, coefficients):
         """SFA words from :func:`window_coefficients` of the series."""
-        values = select_values(coefficients, self.word_length, self.norm_mean)
         length = self.word_length
-        codes = value_codes(values, self.boss_.sfa_.breakpoints_,
-                            self.alphabet_size, [length])  # fmt: skip
+        codes = coefficient_codes(
+            coefficients, self.boss_.sfa_.breakpoints_, self.alphabet_size,
+            [length], self.norm_mean,
+        )  # fmt: skip
         return codes[length]
 
     def leave_one_out_score(self, X) -> float:
@@ -195,8 +194,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
         """
         check_is_fitted(self)
         X = check_series(self, X, reset=False)
-        with threadpool_limits(limits=1, user_api="blas"):  # small products
-            found = self._nearest(X)
+        found = self._nearest(X)
         proba = np.zeros((X.shape[0], self.classes_.size))
         proba[np.arange(X.shape[0]), self.y_index_[found]] = 1.0
         return proba
@@ -214,8 +212,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
         """
         check_is_fitted(self)
         X = check_series(self, X, reset=False)
-        with threadpool_limits(limits=1, user_api="blas"):  # small products
-            return self.classes_[self.y_index_[self._nearest(X)]]
+        return self.classes_[self.y_index_[self._nearest(X)]]
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

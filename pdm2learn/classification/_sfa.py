@@ -8,6 +8,7 @@ from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from pdm2learn._validation import check_magnitude, squeeze_channel
+from pdm2learn.classification._jit import jit
 from pdm2learn.utils import Interval, RealNotInt
 
 __all__ = ["SFA"]
@@ -163,28 +164,49 @@ def window_coefficients(X, window, n_coefs):
     x = np.asarray(X, dtype=np.float64)
     offset = x.mean(axis=1, keepdims=True)
     x = x - offset  # conditions the cumulative sums
-    n_series, n = x.shape
-    n_windows = n - window + 1
-    ks = np.arange(n_coefs)
+    n = x.shape[1]
     # Phases from the exact integer (j·k mod w), so large j lose no precision.
-    turns = (np.arange(n)[:, None] * ks[None, :]) % window
+    turns = (np.arange(n)[:, None] * np.arange(n_coefs)[None, :]) % window
     phase = np.exp(-2j * np.pi * turns / window)  # (n, K)
-    cum = np.zeros((n_series, n + 1, ks.size), dtype=np.complex128)
-    np.cumsum(x[:, :, None] * phase[None], axis=1, out=cum[:, 1:])
-    coefs = cum[:, window:] - cum[:, :n_windows]
-    del cum
-    coefs *= np.conj(phase[:n_windows])[None]
-    # Rolling standard deviation from cumulative sums of x and x².
-    c1 = np.zeros((n_series, n + 1))
-    c2 = np.zeros((n_series, n + 1))
-    np.cumsum(x, axis=1, out=c1[:, 1:])
-    np.cumsum(x * x, axis=1, out=c2[:, 1:])
-    mean = (c1[:, window:] - c1[:, :n_windows]) / window
-    var = (c2[:, window:] - c2[:, :n_windows]) / window - mean**2
-    std = np.sqrt(np.maximum(var, 0.0))
+    coefs, std = _sliding_coefficients(x, phase.real.copy(), phase.imag.copy(), window)
     scale = np.abs(x).max(axis=1, keepdims=True)
     std[std <= _FLAT * scale] = 1.0
     return coefs, std, offset, window
+
+
+@jit
+def _sliding_coefficients(x, phase_re, phase_im, window):
+    """Coefficients and standard deviations of the windows, from running sums.
+
+    ``Y`` runs over ``x_j·phase_jk``; window s gets ``(Y_{s+w} − Y_s)·conj(phase_sk)``
+    and its variance ``(Σx²)/w − mean²`` from running sums of x and x². In
+    real arithmetic: x is real, so ``x·phase`` is two products.
+    """
+    n_series, n = x.shape
+    n_windows, n_coefs = n - window + 1, phase_re.shape[1]
+    coefs = np.empty((n_series, n_windows, n_coefs), dtype=np.complex128)
+    std = np.empty((n_series, n_windows))
+    run_re = np.zeros((n + 1, n_coefs))
+    run_im = np.zeros((n + 1, n_coefs))
+    sums = np.zeros((n + 1, 2))
+    for s in range(n_series):
+        for j in range(n):
+            value = x[s, j]
+            for k in range(n_coefs):
+                run_re[j + 1, k] = run_re[j, k] + value * phase_re[j, k]
+                run_im[j + 1, k] = run_im[j, k] + value * phase_im[j, k]
+            sums[j + 1, 0] = sums[j, 0] + value
+            sums[j + 1, 1] = sums[j, 1] + value * value
+        for t in range(n_windows):
+            for k in range(n_coefs):
+                re = run_re[t + window, k] - run_re[t, k]
+                im = run_im[t + window, k] - run_im[t, k]
+                c, d = phase_re[t, k], phase_im[t, k]
+                coefs[s, t, k] = complex(re * c + im * d, im * c - re * d)
+            mean = (sums[t + window, 0] - sums[t, 0]) / window
+            var = (sums[t + window, 1] - sums[t, 1]) / window - mean * mean
+            std[s, t] = np.sqrt(max(var, 0.0))
+    return coefs, std
 
 
 def select_values(coefficients, n_values, norm_mean):
@@ -211,7 +233,18 @@ def select_values(coefficients, n_values, norm_mean):
     return values
 
 
-def learn_breakpoints(values, window, alphabet_size):
+def coefficient_breakpoints(coefficients, n_values, norm_mean, alphabet_size):
+    """:func:`equi_depth` of :func:`select_values` of the coefficients.
+
+    Only the disjoint windows' values are formed.
+    """
+    coefs, std, offset, window = coefficients
+    disjoint = (coefs[:, ::window], std[:, ::window], offset, window)
+    return equi_depth(select_values(disjoint, n_values, norm_mean), window,
+                      alphabet_size)  # fmt: skip
+
+
+def equi_depth(disjoint, window, alphabet_size):
     """Equi-depth (multiple coefficient binning) breakpoints of each value.
 
     As in Schäfer's reference implementation (``SFA.fitWindowing`` and
@@ -225,36 +258,49 @@ def learn_breakpoints(values, window, alphabet_size):
 
     Parameters
     ----------
-    values : ndarray of shape (n_series, n_windows, n_values)
-        Fourier values of every window (stride 1), from :func:`fourier_values`.
+    disjoint : ndarray of shape (n_series, n_disjoint_windows, n_values)
+        Fourier values of the disjoint windows.
     window : int
-        Window length in samples (the stride of the disjoint windows).
+        Window length in samples.
     alphabet_size : int
 
     Returns
     -------
     breakpoints : ndarray of shape (n_values, alphabet_size - 1)
-        In the units of ``values`` (the rounding is undone).
+        In the units of the values (the rounding is undone).
     """
     root = np.sqrt(window)
-    flat = values[:, ::window].reshape(-1, values.shape[-1])
-    ordered = np.sort(np.round(flat / root * 100.0) / 100.0, axis=0)
-    n, n_positions = ordered.shape
-    breakpoints = np.full((n_positions, alphabet_size - 1), np.inf)
-    # All positions at once: a position whose rank runs past the end stops.
-    previous = np.full(n_positions, -np.inf)
-    active = np.ones(n_positions, dtype=bool)
-    positions = np.arange(n_positions)
-    for a in range(1, alphabet_size):
-        after = np.count_nonzero(ordered <= previous, axis=0)  # searchsorted, right
-        rank = np.maximum(int(np.ceil(a * n / alphabet_size)), after)
-        active &= rank < n
-        if not active.any():
-            break
-        previous = np.where(active, ordered[np.minimum(rank, n - 1), positions],
-                            previous)  # fmt: skip
-        breakpoints[active, a - 1] = previous[active]
-    return breakpoints * root
+    flat = disjoint.reshape(-1, disjoint.shape[-1])
+    # Each position's values in a row, sorted.
+    ordered = np.sort(np.round(flat.T / root * 100.0) / 100.0, axis=1)
+    first_ranks = np.ceil(np.arange(1, alphabet_size) * ordered.shape[1]
+                          / alphabet_size).astype(np.int64)  # fmt: skip
+    return _equi_depth_ranks(ordered, first_ranks) * root
+
+
+@jit
+def _equi_depth_ranks(ordered, first_ranks):
+    """Breakpoints of each row of sorted values (see :func:`equi_depth`).
+
+    ``first_ranks[a − 1]`` is ``⌈a·M/c⌉``.
+    """
+    n_positions, n = ordered.shape
+    breakpoints = np.empty((n_positions, first_ranks.size))
+    for p in range(n_positions):
+        rank = 0
+        for a in range(first_ranks.size):
+            # Past the values equal to the last breakpoint, if the rank is not.
+            if a > 0:
+                while rank < n and ordered[p, rank] <= breakpoints[p, a - 1]:
+                    rank += 1
+            rank = max(rank, first_ranks[a])
+            # No value left: +inf (no value reaches the symbol).
+            breakpoints[p, a] = ordered[p, rank] if rank < n else np.inf
+            if rank >= n:
+                for rest in range(a + 1, first_ranks.size):
+                    breakpoints[p, rest] = np.inf
+                break
+    return breakpoints
 
 
 def symbolize(values, breakpoints, dtype=np.int64):
@@ -269,32 +315,66 @@ def symbolize(values, breakpoints, dtype=np.int64):
     return symbols
 
 
-def value_codes(values, breakpoints, alphabet_size, lengths):
-    """``word_codes(symbolize(values, breakpoints), alphabet_size, lengths)``.
+def coefficient_codes(coefficients, breakpoints, alphabet_size, lengths, norm_mean):
+    """Word codes of the windows, from their coefficients, in one pass.
 
-    Only the positions of the longest word are symbolised, into the narrowest
-    integer that holds a symbol (less memory traffic).
+    The Fourier values are formed, window by window, as :func:`select_values`
+    forms them and symbolised at once: no array of values is stored.
     """
+    coefs, std, offset, window = coefficients
     longest = max(lengths)
-    symbols = symbolize(values[..., :longest], breakpoints[:longest],
-                        dtype=np.min_scalar_type(alphabet_size))  # fmt: skip
-    return word_codes(symbols, alphabet_size, lengths)
+    k0 = int(bool(norm_mean))
+    if n_coefficients(longest, norm_mean) > coefs.shape[-1]:
+        raise ValueError(f"{longest} values need more than {coefs.shape[-1]} "
+                         "coefficients.")  # fmt: skip
+    # Re X_0, Im X_0, Re X_1, … : the memory layout of the complex array.
+    parts = coefs.view(np.float64)
+    # The DC term of the raw window: the centring must be undone.
+    shift = np.zeros(offset.shape[0]) if norm_mean else window * offset[:, 0]
+    edges = np.ascontiguousarray(breakpoints[:longest])
+    code = _codes(parts, 2 * k0, longest, std, shift, True, _ZERO * np.sqrt(window),
+                  edges, alphabet_size)  # fmt: skip
+    return _prefixes(code, alphabet_size, longest, lengths)
 
 
-def word_codes(symbols, alphabet_size, lengths):
-    """Integer codes of the words made of the first ``l`` symbols, each l.
+@jit
+def _codes(parts, first, n_values, scale, shift, conjugate, zero, breakpoints,
+           alphabet_size):  # fmt: skip
+    """Word code of each window from its Fourier parts.
 
-    A word is its symbols read as a base-``alphabet_size`` number, first symbol
-    most significant, so a shorter word is a prefix: ``code_l = code_L // c^(L−l)``.
-
-    Returns
-    -------
-    codes : dict
-        ``{l: ndarray of int64}`` for each ``l`` in ``lengths``.
+    Value p < ``n_values`` of window (s, t) is ``(parts[s, t, first + p] +
+    shift[s]·[p = 0]) / scale[s, t]``, negated at odd p if ``conjugate``, 0 if
+    below ``zero`` in magnitude (the steps of :func:`select_values`); its
+    symbol is the number
+    of its breakpoints ≤ it, and the code reads the symbols in base
+    ``alphabet_size``, the first most significant.
     """
-    longest = max(lengths)
-    powers = alphabet_size ** np.arange(longest - 1, -1, -1, dtype=np.int64)
-    code = symbols[..., :longest] @ powers
+    n_series, n_windows, _ = parts.shape
+    codes = np.zeros((n_series, n_windows), dtype=np.int64)
+    # Position by position over all windows of a series: simple loops over
+    # the windows, which the compiler vectorises.
+    value = np.empty(n_windows)
+    symbol = np.empty(n_windows, dtype=np.int64)
+    for s in range(n_series):
+        for p in range(n_values):
+            sign = -1.0 if conjugate and p % 2 == 1 else 1.0
+            add = shift[s] if p == 0 else 0.0
+            for t in range(n_windows):
+                v = sign * ((parts[s, t, first + p] + add) / scale[s, t])
+                value[t] = v if abs(v) >= zero else 0.0
+            for t in range(n_windows):
+                symbol[t] = 0
+            for a in range(breakpoints.shape[1]):
+                edge = breakpoints[p, a]
+                for t in range(n_windows):
+                    symbol[t] += value[t] >= edge
+            for t in range(n_windows):
+                codes[s, t] = codes[s, t] * alphabet_size + symbol[t]
+    return codes
+
+
+def _prefixes(code, alphabet_size, longest, lengths):
+    """Codes of the shorter words: a prefix is an integer division."""
     return {length: code // alphabet_size ** (longest - length) for length in lengths}
 
 
@@ -318,8 +398,7 @@ class SFA(TransformerMixin, BaseEstimator):
     ``X_1`` with ``norm_mean`` (the first coefficient is dropped).
     ``fit`` learns, for each value position separately, the equi-depth
     breakpoints over the disjoint windows of the training series (multiple
-    coefficient binning, MCB, as in Schäfer's implementation, see
-    :func:`learn_breakpoints`); each value is
+    coefficient binning, MCB, as in Schäfer's implementation); each value is
     then replaced by its bin, a symbol from an alphabet of ``alphabet_size``
     letters. The Fourier coefficients of all windows are
     computed at once (see :func:`fourier_values`), in float64 whatever the
@@ -382,11 +461,15 @@ class SFA(TransformerMixin, BaseEstimator):
         self.window_size_ = resolve_window(self.window_size, X.shape[1])
         check_word(self.word_length, self.alphabet_size, self.window_size_,
                    self.norm_mean)  # fmt: skip
-        values = fourier_values(X, self.window_size_, self.word_length, self.norm_mean)
-        self.breakpoints_ = learn_breakpoints(
-            values, self.window_size_, self.alphabet_size
-        )
+        self.breakpoints_ = coefficient_breakpoints(
+            self._coefficients(X), self.word_length, self.norm_mean,
+            self.alphabet_size,
+        )  # fmt: skip
         return self
+
+    def _coefficients(self, X):
+        return window_coefficients(X, self.window_size_,
+                                   n_coefficients(self.word_length, self.norm_mean))
 
     def symbols(self, X) -> np.ndarray:
         """Symbols of every window, shape (n_series, n_windows, word_length).
@@ -420,10 +503,12 @@ class SFA(TransformerMixin, BaseEstimator):
             symbol most significant (e.g. with 4 letters "bad" = 1·16 + 0·4 + 3).
             :func:`word_strings` turns them into letters.
         """
-        symbols = self.symbols(X)
-        return word_codes(symbols, self.alphabet_size, [self.word_length])[
-            self.word_length
-        ]
+        check_is_fitted(self)
+        X = check_series(self, X, reset=False)
+        codes = coefficient_codes(self._coefficients(X), self.breakpoints_,
+                                  self.alphabet_size, [self.word_length],
+                                  self.norm_mean)  # fmt: skip
+        return codes[self.word_length]
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
