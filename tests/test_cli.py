@@ -76,6 +76,15 @@ def test_simulate_writes_files_the_loaders_read(tmp_path, capsys):
     assert "writes a .ts file; got 'm.h5'" in capsys.readouterr().err
 
 
+def _parsers_of(module):
+    """The subcommand names ``module.add_parsers`` adds."""
+    import argparse
+
+    commands = argparse.ArgumentParser().add_subparsers()
+    module.add_parsers(commands, [])
+    return list(commands.choices)
+
+
 def _run_pdm2(*argv, env=None):
     """``pdm2 ARGV`` in a fresh interpreter, as a user runs it."""
     return subprocess.run(
@@ -85,9 +94,11 @@ def _run_pdm2(*argv, env=None):
 
 
 def test_help_imports_no_stage_and_no_heavy_library():
-    commands = ["demo", "ranging-demo", "plugins", "fit", "calibrate", "reconstruct",
-                "scan", "emulate", "classify", "simulate", "beam-profile",
-                "surface-angle"]  # fmt: skip
+    from pdm2learn.cli._main import _COMMANDS
+
+    commands = sorted({name for module in _COMMANDS
+                       for name in _parsers_of(module)})  # fmt: skip
+    assert {"demo", "scan", "classify", "surface-angle"} <= set(commands)
     code = f"""
 import sys
 from pdm2learn.cli import main
@@ -214,7 +225,7 @@ def test_scan_calibration_plan_is_the_protocol(monkeypatch, capsys):
     from pdm2learn.hardware import Scanner, ScanPlan
 
     def refused(self, plan, path, **kwargs):
-        raise FileExistsError(f"{plan!r}")  # stop before the rig moves
+        raise ValueError(f"{plan!r}")  # stop before the rig moves
 
     monkeypatch.setattr(Scanner, "acquire", refused)
     argv = ["scan", "--emulate", "--plan", "calibration", "--angles", "0", "-o", "c.h5"]
@@ -224,10 +235,12 @@ def test_scan_calibration_plan_is_the_protocol(monkeypatch, capsys):
 
 
 def test_scan_interruption_says_what_the_file_holds(tmp_path, capsys, monkeypatch):
+    from pdm2learn.datasets import make_object_scan, save_scan
     from pdm2learn.hardware import RigDisconnected, Scanner
 
     out = tmp_path / "scan.h5"
-    argv = ["scan", "--emulate", "--angles", "0", "--n-samples", "500", "-o", str(out)]
+    argv = ["scan", "--emulate", "--angles", "0:360:90", "--n-samples", "500", "-o",
+            str(out)]  # fmt: skip
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
@@ -239,14 +252,22 @@ def test_scan_interruption_says_what_the_file_holds(tmp_path, capsys, monkeypatc
     )
 
     def unplugged(*args, **kwargs):
-        out.touch()
+        save_scan(out, make_object_scan(n_angles=3, random_state=0))  # 3 shots
         raise RigDisconnected("the sensor port went away")
 
     monkeypatch.setattr(Scanner, "acquire", unplugged)
     assert main(argv) == 1
     err = capsys.readouterr().err
     assert "scan stopped: the sensor port went away" in err
-    assert f"{out} holds every shot completed; continue with the same" in err
+    assert (f"{out} holds 3 of 4 shots, every one completed; continue with the "
+            "same command and --resume.") in err  # fmt: skip
+    # A file that holds no shot is not offered for --resume.
+    monkeypatch.setattr(Scanner, "acquire", interrupted)
+    out.write_bytes(b"")
+    assert main([*argv, "--resume"]) == 130
+    err = capsys.readouterr().err
+    assert f"{out} exists but cannot be read as a scan file" in err
+    assert "--resume" not in err.split("interrupted;")[1]
 
 
 def test_a_missing_file_is_one_line_without_a_traceback(tmp_path, capsys):
@@ -286,9 +307,9 @@ def test_a_user_sees_the_error_line_and_the_exit_status():
          "pdm2 scan: error: give --emulate, or both --motion PORT and --sensor PORT"),
         (["simulate", "materials", "-o", "m.h5"], 2,
          "pdm2 simulate: error: the materials dataset writes a .ts file; got 'm.h5'"),
-        (["emulate", "--faults", '{"corrupt": 0.1}'], 1,
-         "pdm2 emulate: error: Faults.__init__() got an unexpected keyword "
-         "argument 'corrupt'"),
+        (["emulate", "--faults", '{"corrupt": 0.1}'], 2,
+         "pdm2 emulate: error: --faults has no 'corrupt'; the faults are "
+         "corrupt_rx, corrupt_tx,"),
         (["emulate", "--faults", "corrupt"], 2,
          "pdm2 emulate: error: argument --faults: must be a JSON object, got "
          "'corrupt'"),
@@ -360,3 +381,32 @@ def test_debug_raises_for_developers(tmp_path, monkeypatch):
     monkeypatch.setenv("PDM2_DEBUG", "1")
     with pytest.raises(FileNotFoundError):
         main(argv)
+
+
+def test_progress_bar_rate_time_left_and_one_line_per_tenth(monkeypatch):
+    import io
+
+    from pdm2learn.cli import _progress
+
+    clock = iter(np.arange(0.0, 100.0, 2.0))  # each report 2 s after the last
+    monkeypatch.setattr(_progress.time, "monotonic", lambda: float(next(clock)))
+    log = io.StringIO()  # not a terminal: one line per tenth
+    bar = _progress.Progress(stream=log, label="cv", unit="folds", width=10)
+    for done in range(1, 21):
+        bar(done, 20)
+    lines = log.getvalue().splitlines()
+    assert len(lines) == 11  # 1/20, then every tenth (2/20, 4/20, ... 20/20)
+    assert lines[0] == "cv [..........] 1/20 folds    ... folds/s   ... s left"
+    # 3 folds after the first in 6 s: 0.5 folds/s, 16 left: 32 s.
+    assert lines[2] == "cv [##........] 4/20 folds  0.500 folds/s    32 s left"
+    assert lines[-1].startswith("cv [##########] 20/20 folds")
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    screen = Terminal()
+    bar = _progress.Progress(stream=screen, unit="trials", width=4, interval=0.0)
+    for done in (1, 2):
+        bar(done, 2)
+    assert screen.getvalue().count("\r") == 2 and screen.getvalue().endswith("\n")

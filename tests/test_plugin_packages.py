@@ -114,9 +114,13 @@ def test_plugin_reports_absent_pulses_and_bad_input(envelope_plugin, ranging_dat
     )
     quiet = np.random.default_rng(0).normal(scale=1e-3, size=(2, X.shape[1]))
     assert np.isnan(fitted.transform(quiet)).all()  # noise only: no pulse
-    with pytest.raises(ValueError, match="needs the target distances y"):
+    with pytest.raises(ValueError, match=r"call fit\(X, y\) with y = target distance"):
         tof_class(fs=train.fs).fit(X)
-    with pytest.raises(ValueError, match="fs must be a positive sampling rate"):
+    with pytest.raises(
+        ValueError,
+        match=r"The 'fs' parameter of EnvelopeToF must be a float in the range "
+        r"\[1000, 1e\+11\] in hertz \(Hz\)",
+    ):
         tof_class(fs=0).fit(X, train.distance)
 
 
@@ -145,8 +149,13 @@ def test_spline_rectifier_ranges_in_the_pipeline(spline_plugin, ranging_data):
     assert error.max(axis=0).max() < 0.02, error.max(axis=0)
 
 
-def _own_tests_pass(plugin):
-    site, source = plugin
+@pytest.mark.parametrize(
+    "fixture",
+    ["envelope_plugin", "spline_plugin",
+     pytest.param("aeon_plugin", marks=pytest.mark.slow)],
+)  # fmt: skip
+def test_plugin_own_tests_pass(fixture, request):
+    site, source = request.getfixturevalue(fixture)
     worktree = Path(__file__).resolve().parents[1]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), str(worktree)])}
     done = subprocess.run(
@@ -157,10 +166,6 @@ def _own_tests_pass(plugin):
     assert done.returncode == 0, done.stdout + done.stderr
     assert " passed" in done.stdout
     assert not re.search(r"\b\d+ failed", done.stdout), done.stdout  # xfailed is fine
-
-
-def test_spline_plugin_own_tests_pass(spline_plugin):
-    _own_tests_pass(spline_plugin)
 
 
 # ------------------------------------------------------ aeon classifiers
@@ -189,11 +194,6 @@ def test_aeon_classifier_trains_by_name_in_the_workflow(aeon_plugin):
     # Five targets whose OA strength differs ×1 … ×100: chance would be 0.2.
     assert result.accuracy >= 0.9
     assert set(result.model.predict(scan.waveforms)) <= set(result.labels)
-
-
-@pytest.mark.slow
-def test_aeon_plugin_own_tests_pass(aeon_plugin):
-    _own_tests_pass(aeon_plugin)
 
 
 # ------------------------------------------------------ the READMEs' examples

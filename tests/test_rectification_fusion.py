@@ -8,6 +8,7 @@ import sklearn
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from pdm2learn.datasets import make_ranging
+from pdm2learn.exceptions import MissingModalityWarning
 from pdm2learn.fusion import ModalityFusion
 from pdm2learn.pipeline import make_ranging_pipeline
 from pdm2learn.rectification import PolynomialRectifier
@@ -172,14 +173,35 @@ def test_pooled_variance_is_uniform_when_the_distances_agree():
     assert np.all(np.isfinite(weights)) and weights.max() < 10
 
 
+_TEMPERATURE = (
+    r"The 'temperature' parameter of PolynomialRectifier must be a float in the "
+    r"range \[-50, 80\] in degrees Celsius \(°C\), typically 21 °C or None. "
+)
+
+
 @pytest.mark.parametrize(
     ("params", "message"),
     [
-        ({"variance": "mad"}, "variance must be one of"),
-        ({"loss": "l1"}, "loss must be one of"),
-        ({"temperature": "warm"}, "temperature must be the air temperature in °C"),
-        ({"temperature": np.nan}, "temperature must be the air temperature in °C"),
-        ({"temperature": 20.0, "humidity": 120.0}, "humidity must be the relative"),
+        (
+            {"variance": "mad"},
+            r"The 'variance' parameter of PolynomialRectifier must be a str among "
+            r"\{.*'pooled'.*\}. Got 'mad' instead.",
+        ),
+        ({"loss": "l1"}, r"The 'loss' parameter .* Got 'l1' instead."),
+        ({"temperature": "warm"}, _TEMPERATURE + "Got 'warm' instead."),
+        ({"temperature": np.nan}, _TEMPERATURE + "Got nan instead."),
+        # Kelvin, not °C.
+        ({"temperature": 293.15}, _TEMPERATURE + "Got 293.15 instead."),
+        (
+            {"temperature": 20.0, "humidity": 120.0},
+            r"The 'humidity' parameter of PolynomialRectifier must be a float in "
+            r"the range \[0, 100\] in percent \(%\), typically 50 %. Got 120.0",
+        ),
+        (
+            {"degree": 1.5},
+            r"The 'degree' parameter of PolynomialRectifier must be an int in the "
+            r"range \[0, inf\). Got 1.5 instead.",
+        ),
     ],
 )
 def test_parameter_validation(params, message):
@@ -209,8 +231,10 @@ def test_nan_passes_through_and_is_left_out_of_the_fit():
 def test_all_nan_training_column_warns_and_outputs_nan():
     t = _tof_of(GRID)
     X = np.column_stack([np.full_like(t, np.nan), t])
+    # A class to filter by, still caught by the UserWarning filters of old code.
+    assert issubclass(MissingModalityWarning, UserWarning)
     with pytest.warns(
-        UserWarning, match="Column 0 has no readings in the training data"
+        MissingModalityWarning, match="Column 0 has no readings in the training data"
     ):
         rectifier = PolynomialRectifier().fit(X, GRID)
     assert np.all(np.isnan(rectifier.coef_[0]))
@@ -233,8 +257,6 @@ def test_too_few_distinct_distances_raises():
     X[2:, 1] = np.nan
     with pytest.raises(ValueError, match="column 1 has 2 distinct"):
         PolynomialRectifier().fit(X, GRID)
-    with pytest.raises(ValueError, match="degree must be a non-negative integer"):
-        PolynomialRectifier(degree=1.5).fit(X[:, :1], GRID)
 
 
 def test_feature_names_map_tof_to_distance():
@@ -523,7 +545,7 @@ def test_rectified_deviation_over_the_range(rectified_deviation, target, bound):
 
 # ------------------------------------ variance choices on independent draws
 
-# Sensor knobs of the study in docs/ranging.md: the paper's setup, the STM32's
+# Sensor knobs of the study in docs/rectification.md: the paper's setup, the STM32's
 # sampling rate, and twice the electronic noise.
 SENSORS = {"paper": {}, "fs=3.6 MHz": {"fs": 3.6e6}, "2× noise": {"noise_std": 0.1}}
 

@@ -18,6 +18,7 @@ import pytest
 
 from pdm2learn.datasets import ScanFileDamaged, load_scan
 from pdm2learn.datasets._scan import ScanWriter
+from pdm2learn.exceptions import SalvageWarning
 from pdm2learn.hardware import (
     GcodeMotion,
     RigEmulator,
@@ -25,6 +26,7 @@ from pdm2learn.hardware import (
     ScanPlan,
     SensorLink,
     Turntable,
+    Waveform,
 )
 
 FAST = {"boot_timeout": 2.0, "probe_after": 0.3, "resend_ok_wait": 0.1, "timeout": 3.0}
@@ -104,7 +106,7 @@ def test_torn_shots_in_the_middle_are_dropped_and_recorded_again(copy, clean):
             r"\(pdm2 scan --resume --salvage\)")):  # fmt: skip
         _acquire(copy, resume=True)
     assert copy.read_bytes() == before  # refused: nothing changed
-    with pytest.warns(UserWarning, match=r"rewritten with its 22 intact shot\(s\), "
+    with pytest.warns(SalvageWarning, match=r"rewritten with its 22 intact shot\(s\), "
                       r"2 dropped"):  # fmt: skip
         summary = _acquire(copy, resume=True, salvage=True)
     assert summary.complete and summary.n_recorded == 24
@@ -195,6 +197,10 @@ def test_scan_records_only_the_given_indices():
     assert [(s.shot, s.point, s.repeat) for s in shots] == [(1, 0, 1), (2, 1, 0),
                                                             (5, 2, 1)]  # fmt: skip
     np.testing.assert_allclose([s.position[0] for s in shots], [200, 210, 220])
+    # Each shot carries the sensor's waveform as delivered, with its metadata.
+    assert all(isinstance(s.waveform, Waveform) for s in shots)
+    assert [s.waveform.samples.shape for s in shots] == [(500,)] * 3
+    assert len({s.waveform.seq for s in shots}) == 3
 
 
 @pytest.mark.parametrize("size", [1, 8, 20, 47])

@@ -1,11 +1,19 @@
 """Bag of SFA Symbols (BOSS): one histogram of words per series (Schäfer 2015)."""
 
+from typing import ClassVar, Self
+
 import numpy as np
 from scipy import sparse
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted
 
-from pdm2learn.classification._sfa import SFA, check_series, word_strings
+from pdm2learn.classification._jit import jit
+from pdm2learn.classification._sfa import (
+    SFA,
+    WORD_CONSTRAINTS,
+    check_series,
+    word_strings,
+)
 
 __all__ = ["BOSS", "boss_distance"]
 
@@ -47,19 +55,13 @@ def count_words(words, reduce, vocabulary=None):
         Sorted by column, then row; each (row, column) once.
     counts : ndarray of float64
     """
+    found, rows, columns, counts = count_word_sets(words[None], reduce).triplets(0)
     if vocabulary is None:
-        return count_word_sets(words[None], reduce).triplets(0)
-    n_series = words.shape[0]
-    rows = np.broadcast_to(np.arange(n_series)[:, None], words.shape)
-    if reduce:
-        keep = numerosity_reduction(words)
-        words, rows = words[keep], rows[keep]
-    else:
-        words, rows = words.ravel(), rows.ravel()
-    columns = np.minimum(np.searchsorted(vocabulary, words), vocabulary.size - 1)
-    known = vocabulary[columns] == words
-    keys, counts = unique_counts(columns[known] * n_series + rows[known])
-    return vocabulary, keys % n_series, keys // n_series, counts
+        return found, rows, columns, counts
+    # Both sorted: each word found is looked up once, and the columns stay sorted.
+    position = np.minimum(np.searchsorted(vocabulary, found), vocabulary.size - 1)
+    keep = (vocabulary[position] == found)[columns]
+    return vocabulary, rows[keep], position[columns[keep]], counts[keep]
 
 
 class SetCounts:
@@ -97,6 +99,11 @@ class SetCounts:
 def count_word_sets(word_sets, reduce=True):
     """Word counts of several word sets of the same series, in one sort.
 
+    Each window counted (with ``reduce``, those :func:`numerosity_reduction`
+    keeps) becomes one integer key, its set, word and series in separate
+    bits; the sorted keys are grouped by (set, word, series), and one compiled
+    pass counts the runs of equal keys.
+
     Parameters
     ----------
     word_sets : ndarray of shape (n_sets, n_series, n_windows)
@@ -109,18 +116,47 @@ def count_word_sets(word_sets, reduce=True):
     counts : SetCounts
     """
     n_sets, n_series, _ = word_sets.shape
-    ids, lookup = _word_ids(word_sets, n_sets * n_series)
-    top = int(ids.max()) + 1 if ids.size else 1
-    # (set, word, series) keys: one sort gives every set's vocabulary and counts.
-    keys = (np.arange(n_sets)[:, None, None] * top + ids) * n_series
-    keys += np.arange(n_series)[None, :, None]
-    keys, counts = unique_counts(keys[numerosity_reduction(word_sets)] if reduce
-                                 else keys.ravel())  # fmt: skip
-    groups, rows = np.divmod(keys, n_series)
-    sets, words = np.divmod(groups, top)
+    row_bits = int(n_series - 1).bit_length()
+    set_bits = int(n_sets - 1).bit_length()
+    # Word bits: the codes' own when set, word and series fit 62 bits, else
+    # their ranks'.
+    ids, lookup = _word_ids(word_sets, 2 << (set_bits + row_bits))
+    word_bits = int(ids.max(initial=0)).bit_length()
+    keys = (np.arange(n_sets)[:, None, None] << (word_bits + row_bits)) | (
+        (ids << row_bits) | np.arange(n_series)[None, :, None]
+    )
+    keys = np.sort(keys[numerosity_reduction(word_sets)] if reduce else keys.ravel())
+    sets, words, rows, counts = _runs(keys, word_bits, row_bits)
     if lookup is not None:
         words = lookup[words]
     return SetCounts(sets, words, rows, counts, n_sets, n_series)
+
+
+@jit
+def _runs(keys, word_bits, row_bits):
+    """(set, word, series) of each run of equal sorted keys, and its length.
+
+    Scalar loops only (here and in the other kernels): array expressions
+    would cost seconds more to compile.
+    """
+    n_runs = 0
+    for x in range(keys.size):
+        n_runs += x == 0 or keys[x] != keys[x - 1]
+    sets = np.empty(n_runs, dtype=np.intp)
+    words = np.empty(n_runs, dtype=np.int64)
+    rows = np.empty(n_runs, dtype=np.intp)
+    counts = np.zeros(n_runs)
+    row_mask, word_mask = (1 << row_bits) - 1, (1 << word_bits) - 1
+    r = -1
+    for x in range(keys.size):
+        key = keys[x]
+        if x == 0 or key != keys[x - 1]:
+            r += 1
+            rows[r] = key & row_mask
+            words[r] = (key >> row_bits) & word_mask
+            sets[r] = key >> (word_bits + row_bits)
+        counts[r] += 1.0
+    return sets, words, rows, counts
 
 
 def _word_ids(words, n_keys):
@@ -144,14 +180,6 @@ def starts(ordered):
     return first
 
 
-def unique_counts(keys):
-    """``np.unique(keys, return_counts=True)``, counts as float64."""
-    keys = np.sort(keys)
-    first = np.flatnonzero(starts(keys))
-    counts = np.diff(first, append=keys.size).astype(np.float64)
-    return keys[first], counts
-
-
 def bag_of_words(words, reduce, vocabulary=None):
     """Histograms of word codes (see :func:`count_words`).
 
@@ -167,70 +195,39 @@ def bag_of_words(words, reduce, vocabulary=None):
     return vocabulary, histograms
 
 
-# Blocks with fewer entries are multiplied dense (BLAS); larger ones sparse,
-# whose cost grows with the shared words only.
-_DENSE_ENTRIES = 1 << 18
-
-
-def _dense_terms(query, reference):
-    """:func:`_terms` of two dense blocks (BLAS products)."""
-    present = (query > 0).astype(np.float64)
-    cross = query @ reference.T
-    return present @ (reference * reference).T - 2.0 * cross, cross
-
-
-def _terms(query, reference):
-    """``Σ_{a>0} b² − 2 a·b`` between the rows of two csr histogram blocks.
-
-    Returns the terms and ``a·b`` (zero exactly when the two share no word).
-    """
-    if max(query.shape[0], reference.shape[0]) * query.shape[1] <= _DENSE_ENTRIES:
-        return _dense_terms(query.toarray(), reference.toarray())
-    present = query.copy()
-    present.data = np.ones_like(present.data)
-    squared = reference.multiply(reference).tocsr()
-    cross = (query @ reference.T).toarray()
-    return (present @ squared.T).toarray() - 2.0 * cross, cross
-
-
-def _block(rows, columns, counts, n_rows):
-    """Histogram block of the (row, column, count) triplets, sorted by column.
-
-    The columns used are renumbered 0, 1, … in their order; the block is a
-    dense ndarray when small (see ``_DENSE_ENTRIES``), else csr.
-    """
-    new = np.empty(columns.size, dtype=bool)
-    new[:1] = True
-    np.not_equal(columns[1:], columns[:-1], out=new[1:])
-    block_columns = np.cumsum(new) - 1
-    n_columns = int(block_columns[-1]) + 1 if columns.size else 0
-    if n_rows * n_columns <= _DENSE_ENTRIES:
-        block = np.zeros((n_rows, n_columns))
-        block[rows, block_columns] = counts
-        return block, columns[new]
-    block = sparse.csr_matrix((counts, (rows, block_columns)),
-                              shape=(n_rows, n_columns))  # fmt: skip
-    return block, columns[new]
-
-
 def query_distances(rows, columns, counts, n_queries, reference):
     """BOSS distances from query triplets to reference histograms (csr).
 
-    Only the query's words count, so only the reference columns that some
-    query uses are read. The triplets are sorted by column (as
-    :func:`count_words` returns them). Returns the distances and whether
-    query and reference share a word (as :func:`~._leave_one_out.set_distances`).
+    Only the query's words count: for each reference series, each of its
+    words visits the queries having it (the triplets, sorted by column as
+    :func:`count_words` returns them, are the queries' csc layout):
+    ``d(a, b) = Σa² + Σ_{w: a(w)>0, b(w)>0} b(w)·(b(w) − 2a(w))``, exact in
+    whole numbers. Returns the distances and whether query and reference
+    share a word (as :func:`~._leave_one_out.set_distances`).
     """
-    own = np.bincount(rows, weights=counts**2, minlength=n_queries)
-    block, used = _block(rows, columns, counts, n_queries)
-    reference = reference[:, used]
-    if isinstance(block, np.ndarray) and (
-        reference.shape[0] * used.size <= _DENSE_ENTRIES
-    ):
-        terms, cross = _dense_terms(block, reference.toarray())
-    else:
-        terms, cross = _terms(sparse.csr_matrix(block), reference)
-    return own[:, None] + terms, cross > 0
+    query_start = np.searchsorted(columns, np.arange(reference.shape[1] + 1))
+    return _query_distances(rows, counts, query_start, n_queries, reference.indptr,
+                            reference.indices, reference.data)  # fmt: skip
+
+
+@jit
+def _query_distances(rows, counts, query_start, n_queries, indptr, indices, data):
+    n_references = indptr.size - 1
+    own = np.zeros(n_queries)
+    for x in range(rows.size):
+        own[rows[x]] += counts[x] * counts[x]
+    distances = np.empty((n_queries, n_references))
+    for q in range(n_queries):
+        for j in range(n_references):
+            distances[q, j] = own[q]
+    shared = np.zeros((n_queries, n_references), dtype=np.bool_)
+    for j in range(n_references):
+        for p in range(indptr[j], indptr[j + 1]):
+            b, word = data[p], indices[p]
+            for x in range(query_start[word], query_start[word + 1]):
+                distances[rows[x], j] += b * (b - 2.0 * counts[x])
+                shared[rows[x], j] = True
+    return distances, shared
 
 
 def nearest(distances, priority, shared=None):
@@ -252,14 +249,37 @@ def nearest(distances, priority, shared=None):
     -------
     found : ndarray of shape (..., n_queries)
     """
-    if shared is not None:
-        distances = np.where(shared | ~shared.any(axis=-1, keepdims=True),
-                             distances, np.inf)  # fmt: skip
-    best = distances.min(axis=-1, keepdims=True)
-    return np.where(distances == best, priority, -1).argmax(axis=-1)
+    n_references = distances.shape[-1]
+    flat = np.ascontiguousarray(distances, dtype=np.float64).reshape(-1, n_references)
+    if shared is None:
+        shared = np.ones(flat.shape, dtype=bool)
+    found = _nearest_rows(flat, np.asarray(priority, dtype=np.int64),
+                          np.ascontiguousarray(shared).reshape(flat.shape))  # fmt: skip
+    return found.reshape(distances.shape[:-1])
 
 
-def boss_distance(A, B):
+@jit
+def _nearest_rows(distances, priority, shared):
+    """Row by row: the least distance among the references sharing a word
+    (all if none shares one), the highest priority among equals."""
+    found = np.zeros(distances.shape[0], dtype=np.int64)
+    for q in range(distances.shape[0]):
+        anyone = False
+        for j in range(distances.shape[1]):
+            if shared[q, j]:
+                anyone = True
+                break
+        best, rank = np.inf, -1
+        for j in range(distances.shape[1]):
+            if anyone and not shared[q, j]:
+                continue
+            d = distances[q, j]
+            if d < best or (d == best and priority[j] > rank):
+                best, rank, found[q] = d, priority[j], j
+    return found
+
+
+def boss_distance(A, B) -> np.ndarray:
     """BOSS distance from each query histogram to each reference histogram.
 
     ``d(a, b) = Σ_{w : a(w) > 0} (a(w) − b(w))²``: only the words present in the
@@ -344,6 +364,12 @@ class BOSS(TransformerMixin, BaseEstimator):
     ((4, 4), array([ True,  True,  True,  True]))
     """
 
+    _parameter_constraints: ClassVar[dict] = {
+        **WORD_CONSTRAINTS,
+        "numerosity_reduction": ["boolean"],
+        "sparse": ["boolean"],
+    }
+
     def __init__(
         self,
         window_size=10,
@@ -360,7 +386,7 @@ class BOSS(TransformerMixin, BaseEstimator):
         self.numerosity_reduction = numerosity_reduction
         self.sparse = sparse
 
-    def fit(self, X, y=None):
+    def fit(self, X, y=None) -> Self:
         """Learn the SFA breakpoints and the vocabulary.
 
         Parameters
@@ -376,7 +402,7 @@ class BOSS(TransformerMixin, BaseEstimator):
         self._fit(X)
         return self
 
-    def fit_transform(self, X, y=None):
+    def fit_transform(self, X, y=None) -> sparse.csr_matrix | np.ndarray:
         """Fit, and return the training histograms (words computed once).
 
         Parameters
@@ -392,6 +418,7 @@ class BOSS(TransformerMixin, BaseEstimator):
         return self._output(self._fit(X))
 
     def _fit(self, X):
+        self._validate_params()
         X = check_series(self, X, reset=True)
         self.sfa_ = SFA(
             window_size=self.window_size,
@@ -404,7 +431,7 @@ class BOSS(TransformerMixin, BaseEstimator):
         self._n_features_out = self.vocabulary_.size
         return histograms
 
-    def transform(self, X):
+    def transform(self, X) -> sparse.csr_matrix | np.ndarray:
         """Histogram of each series' words over the training vocabulary.
 
         Parameters
@@ -425,7 +452,7 @@ class BOSS(TransformerMixin, BaseEstimator):
     def _output(self, histograms):
         return histograms if self.sparse else histograms.toarray()
 
-    def get_feature_names_out(self, input_features=None):
+    def get_feature_names_out(self, input_features=None) -> np.ndarray:
         """Each output column's word, in letters ('a' is the lowest bin).
 
         Parameters

@@ -1,11 +1,12 @@
 """1-nearest-neighbour classification of BOSS histograms (one parameter set)."""
 
+from typing import ClassVar, Self
+
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils import check_random_state
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
-from threadpoolctl import threadpool_limits
 
 from pdm2learn._validation import squeeze_channel
 from pdm2learn.classification._boss import (
@@ -16,10 +17,10 @@ from pdm2learn.classification._boss import (
 )
 from pdm2learn.classification._leave_one_out import leave_one_out_accuracy
 from pdm2learn.classification._sfa import (
+    WORD_CONSTRAINTS,
     check_series,
+    coefficient_codes,
     n_coefficients,
-    select_values,
-    value_codes,
     window_coefficients,
 )
 
@@ -84,6 +85,11 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
     array([0, 1])
     """
 
+    _parameter_constraints: ClassVar[dict] = {
+        **WORD_CONSTRAINTS,
+        "random_state": ["random_state"],
+    }
+
     def __init__(
         self,
         window_size=10,
@@ -98,7 +104,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
         self.norm_mean = norm_mean
         self.random_state = random_state
 
-    def fit(self, X, y):
+    def fit(self, X, y) -> Self:
         """Build the training histograms.
 
         Parameters
@@ -112,6 +118,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
         -------
         self : BOSSClassifier
         """
+        self._validate_params()
         X, self.y_index_ = check_targets(self, X, y)
         self.boss_ = BOSS(
             window_size=self.window_size,
@@ -135,13 +142,14 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
 
     def _words_of(self, coefficients):
         """SFA words from :func:`window_coefficients` of the series."""
-        values = select_values(coefficients, self.word_length, self.norm_mean)
         length = self.word_length
-        codes = value_codes(values, self.boss_.sfa_.breakpoints_,
-                            self.alphabet_size, [length])  # fmt: skip
+        codes = coefficient_codes(
+            coefficients, self.boss_.sfa_.breakpoints_, self.alphabet_size,
+            [length], self.norm_mean,
+        )  # fmt: skip
         return codes[length]
 
-    def leave_one_out_score(self, X):
+    def leave_one_out_score(self, X) -> float:
         """Leave-one-out 1-NN accuracy on the training series.
 
         Parameters
@@ -173,7 +181,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
                                             self.histograms_)  # fmt: skip
         return nearest(distances, self.priority_, shared)
 
-    def predict_proba(self, X):
+    def predict_proba(self, X) -> np.ndarray:
         """One-hot class of the nearest training series.
 
         Parameters
@@ -186,13 +194,12 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
         """
         check_is_fitted(self)
         X = check_series(self, X, reset=False)
-        with threadpool_limits(limits=1, user_api="blas"):  # small products
-            found = self._nearest(X)
+        found = self._nearest(X)
         proba = np.zeros((X.shape[0], self.classes_.size))
         proba[np.arange(X.shape[0]), self.y_index_[found]] = 1.0
         return proba
 
-    def predict(self, X):
+    def predict(self, X) -> np.ndarray:
         """Label of the nearest training series.
 
         Parameters
@@ -205,8 +212,7 @@ class BOSSClassifier(ClassifierMixin, BaseEstimator):
         """
         check_is_fitted(self)
         X = check_series(self, X, reset=False)
-        with threadpool_limits(limits=1, user_api="blas"):  # small products
-            return self.classes_[self.y_index_[self._nearest(X)]]
+        return self.classes_[self.y_index_[self._nearest(X)]]
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

@@ -1,6 +1,7 @@
 """The BOSS ensemble (Schäfer 2015): many BOSS 1-NN members, majority vote."""
 
 import numbers
+from typing import ClassVar, Self
 
 import numpy as np
 from joblib import effective_n_jobs
@@ -18,13 +19,14 @@ from pdm2learn.classification._sfa import (
     SFA,
     check_series,
     check_word,
-    learn_breakpoints,
+    coefficient_breakpoints,
+    coefficient_codes,
     n_coefficients,
     n_fourier_values,
-    select_values,
-    value_codes,
     window_coefficients,
+    window_samples,
 )
+from pdm2learn.utils import Interval, RealNotInt
 
 __all__ = ["BOSSEnsemble"]
 
@@ -40,8 +42,8 @@ def _search(X, y_index, priority, windows, norm_options, word_lengths, alphabet_
 
     A candidate below ``threshold`` × the best accuracy seen so far cannot be
     a member (the final best is at least as high): its vocabulary and
-    histograms are dropped at once, so that memory holds the likely members
-    only.
+    histogram arrays are dropped at once, so that memory holds the likely
+    members only.
     """
     candidates, best = [], 0.0
     for window in windows:
@@ -60,7 +62,9 @@ def _search_window(X, y_index, priority, window, norm_options, word_lengths,
     """Best word length, by leave-one-out accuracy, for each norm option.
 
     Returns one candidate per option, ``(accuracy, norm_index, window,
-    word_length, breakpoints, vocabulary, histograms, votes)``.
+    word_length, breakpoints, vocabulary, histograms, votes)``, the histograms
+    as the ``(data, indices, indptr)`` arrays of a csr matrix (the matrix is
+    made for the members only).
 
     The Fourier coefficients of all windows are computed once, for both
     normalisation options and the longest word; the breakpoints of a value
@@ -79,65 +83,64 @@ def _search_window(X, y_index, priority, window, norm_options, word_lengths,
     coefficients = window_coefficients(X, window, need)
     breakpoints, word_sets, labels = [], [], []
     for norm_index, norm in enumerate(norm_options):
-        values = select_values(coefficients, lengths[norm_index][-1], norm)
-        breakpoints.append(learn_breakpoints(values, window, alphabet_size))
-        codes = value_codes(values, breakpoints[-1], alphabet_size, lengths[norm_index])
+        breakpoints.append(coefficient_breakpoints(
+            coefficients, lengths[norm_index][-1], norm, alphabet_size))
+        codes = coefficient_codes(coefficients, breakpoints[-1], alphabet_size,
+                                  lengths[norm_index], norm)  # fmt: skip
         word_sets += [codes[length] for length in lengths[norm_index]]
         labels += [(norm_index, length) for length in lengths[norm_index]]
-    del coefficients, values
+    del coefficients
     options = [
         [k for k, label in enumerate(labels) if label[0] == norm_index]
         for norm_index in range(len(norm_options))
     ]
-    # The shortest word of each option first: an option whose shortest word is
-    # already perfect needs no longer one (Schäfer stops there too).
-    scored = _score(word_sets, [sets[0] for sets in options], y_index, priority)
-    longer = [k for sets in options if scored[sets[0]][0] < 1.0 for k in sets[1:]]
-    scored |= _score(word_sets, longer, y_index, priority)
+    # All lengths in one batch. Schäfer's loop stops at the first perfect
+    # length; the choice below is the same (the shortest best one).
+    scored = _score(word_sets, y_index, priority)
     n_series = y_index.size
     candidates = []
     for norm_index, sets in enumerate(options):
         # Shortest first, keeping strict improvements (Schäfer's order): the
         # first best, so the shorter, coarser word wins a tie.
-        best = max((k for k in sets if k in scored),
-                   key=lambda k: (scored[k][0], -k))  # fmt: skip
+        best = max(sets, key=lambda k: (scored[k][0], -k))
         accuracy, votes, bags, index = scored[best]
         length = labels[best][1]
-        vocabulary, histograms = _histograms(bags.triplets(index), n_series)
+        vocabulary, histograms = _csr_arrays(bags.triplets(index), n_series)
         candidates.append((accuracy, norm_index, window, length,
                            breakpoints[norm_index][:length], vocabulary, histograms,
                            votes))  # fmt: skip
     return candidates
 
 
-def _score(word_sets, chosen, y_index, priority):
-    """Leave-one-out accuracy of the word sets ``chosen``, in few batches.
+def _score(word_sets, y_index, priority):
+    """Leave-one-out accuracy of each word set, in few batches.
 
-    Returns ``{set index: (accuracy, votes, bags, index in the bags)}``.
+    Returns ``[(accuracy, votes, bags, index in the bags)]``, one per set.
     """
     n_series, n_windows = word_sets[0].shape
     per_batch = max(1, _BATCH_ENTRIES // (n_series * max(n_windows, n_series)))
-    scored = {}
-    for low in range(0, len(chosen), per_batch):
-        batch = chosen[low : low + per_batch]
-        found, bags = leave_one_out(np.stack([word_sets[k] for k in batch]), priority)
-        for i, k in enumerate(batch):
-            votes = y_index[found[i]]
-            scored[k] = (float(np.mean(votes == y_index)), votes, bags, i)
+    scored = []
+    for low in range(0, len(word_sets), per_batch):
+        found, bags = leave_one_out(np.stack(word_sets[low : low + per_batch]),
+                                    priority)  # fmt: skip
+        votes = y_index[found]
+        accuracies = np.mean(votes == y_index, axis=1)
+        scored += [(float(accuracies[i]), votes[i], bags, i)
+                   for i in range(found.shape[0])]  # fmt: skip
     return scored
 
 
-def _histograms(triplets, n_series):
-    """Vocabulary and csr histograms from :func:`~._boss.count_words` triplets.
+def _csr_arrays(triplets, n_series):
+    """Vocabulary and csr ``(data, indices, indptr)`` from triplets.
 
-    The triplets are sorted by column, then row: the csc layout, converted.
+    The triplets (:func:`~._boss.count_words`) are sorted by column, then row;
+    a stable sort by row gives the csr order.
     """
     vocabulary, rows, columns, counts = triplets
-    indptr = np.searchsorted(columns, np.arange(vocabulary.size + 1))
-    histograms = sparse.csc_matrix(
-        (counts, rows, indptr), shape=(n_series, vocabulary.size)
-    ).tocsr()
-    return vocabulary, histograms
+    order = np.argsort(rows, kind="stable")
+    indptr = np.zeros(n_series + 1, dtype=np.int32)
+    np.cumsum(np.bincount(rows, minlength=n_series), out=indptr[1:])
+    return vocabulary, (counts[order], columns[order].astype(np.int32), indptr)
 
 
 def _votes(members, X):
@@ -217,7 +220,7 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         Class labels.
     estimators_ : list of BOSSClassifier
         The fitted members.
-    member_accuracies_ : ndarray of shape (n_estimators_,)
+    member_accuracies_ : ndarray of shape ``(n_estimators_,)``
         Leave-one-out training accuracy of each member.
     train_accuracy_ : float
         Accuracy of the members' majority vote of their leave-one-out
@@ -249,6 +252,23 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
     array(['slow', 'fast'], dtype='<U4')
     """
 
+    _parameter_constraints: ClassVar[dict] = {
+        "threshold": [Interval(numbers.Real, 0, 1, closed="right")],
+        "max_ensemble_size": [Interval(numbers.Integral, 1, None, closed="left"), None],
+        "min_window": [Interval(numbers.Integral, 2, None, closed="left")],
+        # Samples, or a fraction of the series length.
+        "max_window": [
+            Interval(numbers.Integral, 2, None, closed="left"),
+            Interval(RealNotInt, 0, 1, closed="right"),
+        ],
+        "window_step": [Interval(numbers.Integral, 1, None, closed="left"), None],
+        "word_lengths": ["array-like"],
+        "alphabet_size": [Interval(numbers.Integral, 2, None, closed="left")],
+        "norm_options": ["array-like"],
+        "random_state": ["random_state"],
+        "n_jobs": [numbers.Integral, None],
+    }
+
     def __init__(
         self,
         threshold=0.92,
@@ -274,16 +294,8 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         self.n_jobs = n_jobs
 
     def _window_grid(self, n_timepoints):
-        if isinstance(self.max_window, numbers.Integral):
-            longest = int(self.max_window)
-        elif isinstance(self.max_window, numbers.Real) and 0 < self.max_window <= 1:
-            longest = int(self.max_window * n_timepoints)
-        else:
-            raise ValueError(
-                "max_window must be an int (samples) or a float in (0, 1] "
-                f"(fraction of the series length), got {self.max_window!r}."
-            )
-        longest = min(longest, n_timepoints)
+        # Parameters have passed _parameter_constraints.
+        longest = min(window_samples(self.max_window, n_timepoints), n_timepoints)
         if not 2 <= self.min_window <= longest:
             raise ValueError(
                 f"min_window={self.min_window!r} must be between 2 and the longest "
@@ -293,24 +305,9 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         step = self.window_step
         if step is None:
             step = max(1, int((longest - self.min_window) / (n_timepoints / 4)))
-        elif (
-            isinstance(step, bool)
-            or not isinstance(step, numbers.Integral)
-            or (step < 1)
-        ):
-            raise ValueError(f"window_step must be an int >= 1, got {step!r}.")
         return np.arange(self.min_window, longest + 1, step)
 
     def _check_params(self, windows):
-        if not 0 < self.threshold <= 1:
-            raise ValueError(f"threshold must be in (0, 1], got {self.threshold!r}.")
-        size = self.max_ensemble_size
-        if size is not None and (
-            isinstance(size, bool) or not isinstance(size, numbers.Integral) or size < 1
-        ):
-            raise ValueError(
-                f"max_ensemble_size must be an int >= 1 or None, got {size!r}."
-            )
         if len(self.word_lengths) == 0 or len(self.norm_options) == 0:
             raise ValueError(
                 "word_lengths and norm_options must each list at least one value."
@@ -321,7 +318,7 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
             for length in self.word_lengths:
                 check_word(min(length, available), self.alphabet_size, shortest, norm)
 
-    def fit(self, X, y):
+    def fit(self, X, y) -> Self:
         """Search the parameter space and keep the accurate members.
 
         Parameters
@@ -335,6 +332,7 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         -------
         self : BOSSEnsemble
         """
+        self._validate_params()
         X, y_index = check_targets(self, X, y)
         n_series, n_timepoints = X.shape
         self.windows_ = self._window_grid(n_timepoints)
@@ -342,10 +340,10 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         priority = check_random_state(self.random_state).permutation(n_series)
         n_threads = min(effective_n_jobs(self.n_jobs), self.windows_.size)
         norms = tuple(bool(n) for n in self.norm_options)
-        # Threads share X and release the GIL in numpy/scipy's inner loops. BLAS
-        # is held to one thread (set once here: threadpoolctl's limit is
-        # process-wide): on these many small products its threads only
-        # contend (17x slower on a loaded 2-core machine).
+        # Threads share X and release the GIL in the compiled kernels. BLAS (the
+        # dense leave-one-out products) is held to one thread (set once here:
+        # threadpoolctl's limit is process-wide): on these small products its
+        # threads only contend (17x slower on a loaded 2-core machine).
         with threadpool_limits(limits=1, user_api="blas"):
             # One task per thread, the windows interleaved so that the threads'
             # work is alike (fewer, longer tasks: joblib's per-task cost shows).
@@ -394,14 +392,17 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         boss.sfa_, boss.vocabulary_ = sfa, vocabulary
         boss._n_features_out = vocabulary.size
         member = BOSSClassifier(**params, random_state=self.random_state)
-        member.boss_, member.histograms_ = boss, histograms
+        member.boss_ = boss
+        member.histograms_ = sparse.csr_matrix(
+            histograms, shape=(y_index.size, vocabulary.size)
+        )
         member.classes_, member.y_index_, member.priority_ = (
             self.classes_, y_index, priority)  # fmt: skip
         for estimator in (sfa, boss, member):
             estimator.n_features_in_ = n_timepoints
         return member
 
-    def predict_proba(self, X):
+    def predict_proba(self, X) -> np.ndarray:
         """Fraction of the members voting for each class.
 
         Parameters
@@ -416,10 +417,10 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
         X = check_series(self, X, reset=False)
         n_chunks = min(effective_n_jobs(self.n_jobs), self.n_estimators_)
         groups = _window_groups(self.estimators_, n_chunks)
-        with threadpool_limits(limits=1, user_api="blas"):  # small products
-            found = Parallel(n_jobs=len(groups), prefer="threads")(
-                delayed(_votes)([m for _, m in group], X) for group in groups
-            )
+        # No BLAS here: the distances are compiled loops.
+        found = Parallel(n_jobs=len(groups), prefer="threads")(
+            delayed(_votes)([m for _, m in group], X) for group in groups
+        )
         # Back in member order (the vote count does not depend on it).
         order = np.argsort([i for group in groups for i, _ in group])
         votes = np.concatenate(found)[order]
@@ -428,7 +429,7 @@ class BOSSEnsemble(ClassifierMixin, BaseEstimator):
             proba[np.arange(X.shape[0]), member_votes] += 1.0
         return proba / votes.shape[0]
 
-    def predict(self, X):
+    def predict(self, X) -> np.ndarray:
         """Majority vote of the members (the lowest class label on a tie).
 
         Parameters

@@ -6,6 +6,9 @@ import numpy as np
 from sklearn.base import clone
 from sktime.classification.base import BaseClassifier
 
+from pdm2learn._compat import validate_parameter_constraints
+from pdm2learn.utils import HasMethods
+
 __all__ = ["SktimeClassifier"]
 
 
@@ -49,11 +52,21 @@ class SktimeClassifier(BaseClassifier):
         "capability:missing_values": False,
     }
 
+    _parameter_constraints: ClassVar[dict] = {
+        "estimator": [HasMethods(["fit", "predict"])],
+    }
+
     def __init__(self, estimator):
         self.estimator = estimator
         super().__init__()
 
     def _fit(self, X, y):
+        # sktime's base class has no scikit-learn parameter validation.
+        validate_parameter_constraints(
+            self._parameter_constraints,
+            self.get_params(deep=False),
+            caller_name=type(self).__name__,
+        )
         self.estimator_ = clone(self.estimator).fit(X[:, 0, :], y)
         return self
 
@@ -67,7 +80,7 @@ class SktimeClassifier(BaseClassifier):
         return proba[:, columns]
 
     @classmethod
-    def get_test_params(cls, parameter_set="default"):
+    def get_test_params(cls, parameter_set="default") -> list:
         """Small parameter sets for sktime's own estimator checks."""
         from pdm2learn.classification._boss_classifier import BOSSClassifier
         from pdm2learn.classification._ensemble import BOSSEnsemble

@@ -2,7 +2,7 @@
 
 import numpy as np
 from sklearn.base import clone
-from sklearn.metrics import confusion_matrix
+from sklearn.metrics import ConfusionMatrixDisplay, confusion_matrix
 from sklearn.model_selection import StratifiedShuffleSplit
 from sklearn.utils import Bunch
 from sklearn.utils.parallel import Parallel, delayed
@@ -27,7 +27,8 @@ def material_experiment(
     classifier=None,
     n_jobs=None,
     random_state=None,
-):
+    progress=None,
+) -> Bunch:
     """Repeated random 3:1 train/test splits, averaged confusion matrix.
 
     As in the paper: the records are split at random into training and test
@@ -51,6 +52,8 @@ def material_experiment(
         Trials run in parallel (joblib; ``None`` means 1).
     random_state : int or None, default=None
         Seeds the splits (and the default classifier).
+    progress : callable or None, default=None
+        Called as ``progress(done, n_trials)`` as each trial ends.
 
     Returns
     -------
@@ -71,9 +74,14 @@ def material_experiment(
     splits = StratifiedShuffleSplit(
         n_splits=int(n_trials), test_size=test_size, random_state=random_state
     ).split(np.zeros(y.size), y)
-    results = Parallel(n_jobs=n_jobs)(
+    trials = Parallel(n_jobs=n_jobs, return_as="generator")(
         delayed(_trial)(classifier, X, y, train, test, labels) for train, test in splits
     )
+    results = []
+    for result in trials:
+        results.append(result)
+        if progress is not None:
+            progress(len(results), int(n_trials))
     matrices, accuracies = zip(*results, strict=True)
     accuracies = np.array(accuracies)
     return Bunch(
@@ -85,7 +93,7 @@ def material_experiment(
     )
 
 
-def plot_material_confusion(result, title=None, ax=None):
+def plot_material_confusion(result, title=None, ax=None) -> ConfusionMatrixDisplay:
     """Plot the averaged confusion matrix (the paper's Fig. 11 style).
 
     Parameters
@@ -99,8 +107,6 @@ def plot_material_confusion(result, title=None, ax=None):
     -------
     display : sklearn.metrics.ConfusionMatrixDisplay
     """
-    from sklearn.metrics import ConfusionMatrixDisplay
-
     display = ConfusionMatrixDisplay(result.confusion, display_labels=result.labels)
     display.plot(ax=ax, values_format=".2f", xticks_rotation=45, colorbar=False)
     display.ax_.set_title(

@@ -1,5 +1,7 @@
 """Inverse-variance fusion of the per-modality distances into one reading."""
 
+from typing import ClassVar, Self
+
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
@@ -29,11 +31,11 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
 
     Attributes
     ----------
-    variances_ : ndarray of shape (n_features_in_,)
+    variances_ : ndarray of shape ``(n_features_in_,)``
         Error variance per modality in mm² (``inf`` for one never observed).
     n_features_in_ : int
         Number of modalities.
-    feature_names_in_ : ndarray of shape (n_features_in_,)
+    feature_names_in_ : ndarray of shape ``(n_features_in_,)``
         Input column names, when the input had them.
 
     Examples
@@ -45,10 +47,12 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
     array([10.1,  9. ,  nan])
     """
 
+    _parameter_constraints: ClassVar[dict] = {"variances": ["array-like", None]}
+
     def __init__(self, variances=None):
         self.variances = variances
 
-    def fit(self, X, y):
+    def fit(self, X, y) -> Self:
         """Measure each modality's error variance against the true distances.
 
         Parameters
@@ -62,6 +66,7 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
         -------
         self : ModalityFusion
         """
+        self._validate_params()
         X, y = validate_data(self, X, y, ensure_all_finite="allow-nan", y_numeric=True)
         if self.variances is not None:
             variances = np.asarray(self.variances, dtype=float)
@@ -88,7 +93,7 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
         self.variances_ = variances
         return self
 
-    def predict(self, X):
+    def predict(self, X) -> np.ndarray:
         """Fused distance per shot.
 
         Parameters
@@ -130,7 +135,7 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
         fused[~(total > 0)] = np.nan
         return fused
 
-    def transform(self, X):
+    def transform(self, X) -> np.ndarray:
         """The modalities and their fusion side by side.
 
         Parameters
@@ -147,7 +152,7 @@ class ModalityFusion(RegressorMixin, TransformerMixin, BaseEstimator):
         X = self._validate_distances(X)
         return np.column_stack([X, self._fuse(X)])
 
-    def get_feature_names_out(self, input_features=None):
+    def get_feature_names_out(self, input_features=None) -> np.ndarray:
         """The input names (``d_oa``, ``d_us``) followed by ``d``.
 
         Columns fitted by position are ``d_oa``, ``d_us``: the rectifier's

@@ -1,14 +1,21 @@
 """Fitting the ranging pipeline on a labelled ranging scan (paper §V-B)."""
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from pdm2learn.pipeline import make_ranging_pipeline
 from pdm2learn.workflow._scans import as_scan, select
 
+if TYPE_CHECKING:
+    from sklearn.pipeline import Pipeline
+
 __all__ = ["fit_ranging"]
 
 
-def fit_ranging(scan, tof="cross-correlation", rectifier="polynomial", **params):
+def fit_ranging(
+    scan, tof="cross-correlation", rectifier="polynomial", **params
+) -> "Pipeline":
     """The ranging pipeline fitted on the ``ranging`` shots of a scan.
 
     The targets are the shots' commanded ``distance`` (the labels of a
@@ -40,5 +47,14 @@ def fit_ranging(scan, tof="cross-correlation", rectifier="polynomial", **params)
             f"scan has {np.unique(distance[labelled]).size}. Record a sweep with "
             "pdm2 scan --plan ranging."
         )
-    pipeline = make_ranging_pipeline(float(scan.fs), tof, rectifier, **params)
+    pipeline = make_ranging_pipeline(float(scan.fs), tof, rectifier)
+    known = pipeline.get_params()
+    unknown = sorted(set(params) - set(known))
+    if unknown:
+        steps = sorted(key for key in known if "__" in key and key.count("__") == 1)
+        raise ValueError(
+            f"The ranging pipeline has no parameter {', '.join(map(repr, unknown))}; "
+            f"its steps' parameters are {', '.join(steps)}."
+        )
+    pipeline.set_params(**params)
     return pipeline.fit(waveforms[labelled], distance[labelled])
