@@ -19,7 +19,6 @@ __all__ = [
     "check_magnitude",
     "modality_columns",
     "modality_feature_names_in",
-    "squeeze_channel",
     "validate_for_transform",
 ]
 
@@ -30,34 +29,6 @@ MODALITIES = ("oa", "us")
 # The constraint of every ``fs`` parameter: a rate in kHz or MHz by mistake
 # lies below the range.
 SAMPLE_RATE = Quantity(Real, 1e3, 1e11, closed="both", unit="Hz", typical=10e6)
-
-
-def squeeze_channel(X):
-    """Waveforms as 2-D ``(n_waveforms, n_timepoints)``, before validation.
-
-    Accepts the scikit-learn 2-D shape and the time-series 3-D shape
-    ``(n_waveforms, 1, n_timepoints)`` with a single channel, so that a stage
-    fitted on one shape accepts the other. Other inputs are returned as they
-    are, for ``validate_data`` to check.
-    """
-    ndim = getattr(X, "ndim", None)
-    if ndim is None:
-        X = np.asarray(X)
-        ndim = X.ndim
-    if ndim == 3:
-        if X.shape[1] != 1:
-            raise ValueError(
-                "Expected one channel in 3-D waveforms (n_waveforms, 1, "
-                f"n_timepoints), got {X.shape[1]} channels; process each channel "
-                "separately."
-            )
-        return X[:, 0, :]
-    if ndim > 3:
-        raise ValueError(
-            "Expected waveforms of shape (n_waveforms, n_timepoints), got "
-            f"{ndim}-D input of shape {X.shape}."
-        )
-    return X
 
 
 def modality_columns(prefix, n_columns):

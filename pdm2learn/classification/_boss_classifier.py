@@ -8,7 +8,6 @@ from sklearn.utils import check_random_state
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from pdm2learn._validation import squeeze_channel
 from pdm2learn.classification._boss import (
     BOSS,
     count_words,
@@ -23,6 +22,7 @@ from pdm2learn.classification._sfa import (
     n_coefficients,
     window_coefficients,
 )
+from pdm2learn.utils import squeeze_channel
 
 __all__ = ["BOSSClassifier"]
 

@@ -7,9 +7,9 @@ import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from pdm2learn._validation import check_magnitude, squeeze_channel
+from pdm2learn._validation import check_magnitude
 from pdm2learn.classification._jit import jit
-from pdm2learn.utils import Interval, RealNotInt
+from pdm2learn.utils import Interval, RealNotInt, squeeze_channel
 
 __all__ = ["SFA"]
 

@@ -9,8 +9,8 @@ from sklearn.base import BaseEstimator, OneToOneFeatureMixin, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from pdm2learn._compat import sosfilt_rows
-from pdm2learn._validation import SAMPLE_RATE, squeeze_channel, validate_for_transform
-from pdm2learn.utils import Interval, Quantity
+from pdm2learn._validation import SAMPLE_RATE, validate_for_transform
+from pdm2learn.utils import Interval, Quantity, squeeze_channel
 
 __all__ = ["BandPassFilter"]
 

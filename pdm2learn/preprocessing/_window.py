@@ -7,8 +7,8 @@ import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from pdm2learn._validation import SAMPLE_RATE, squeeze_channel, validate_for_transform
-from pdm2learn.utils import Quantity
+from pdm2learn._validation import SAMPLE_RATE, validate_for_transform
+from pdm2learn.utils import Quantity, squeeze_channel
 
 __all__ = ["TimeWindow"]
 

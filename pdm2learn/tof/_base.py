@@ -11,9 +11,9 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 from pdm2learn._validation import (
     SAMPLE_RATE,
     check_magnitude,
-    squeeze_channel,
     validate_for_transform,
 )
+from pdm2learn.utils import squeeze_channel
 
 __all__ = ["TOF_COLUMNS", "BaseToFEstimator", "us_search_window"]
 

@@ -8,6 +8,8 @@ from sklearn.utils import check_random_state
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from pdm2learn.utils import squeeze_channel
+
 __all__ = ["BaseAeonClassifier", "check_positive_int"]
 
 
@@ -21,29 +23,6 @@ def check_positive_int(value, name, minimum=1):
         raise ValueError(
             f"{name} must be an integer of at least {minimum}, got {value!r}."
         )
-
-
-def _single_channel(X):
-    """``(n, 1, n_timepoints)`` waveforms as ``(n, n_timepoints)``; others as given.
-
-    pdm2learn's classifiers take both shapes, so these do too; a 3-D array
-    with several channels is refused here, because the channels of a PDM²
-    record (OA and US) are one series and the wrapped algorithms would treat
-    them as a multivariate series instead.
-    """
-    ndim = getattr(X, "ndim", None)
-    if ndim is None:
-        X = np.asarray(X)
-        ndim = X.ndim
-    if ndim == 3:
-        if X.shape[1] != 1:
-            raise ValueError(
-                "Expected one channel in 3-D waveforms (n_records, 1, "
-                f"n_timepoints), got {X.shape[1]} channels; pass 2-D "
-                "(n_records, n_timepoints) records."
-            )
-        return X[:, 0, :]
-    return X
 
 
 class BaseAeonClassifier(ClassifierMixin, BaseEstimator):
@@ -105,7 +84,7 @@ class BaseAeonClassifier(ClassifierMixin, BaseEstimator):
         self : object
             The fitted classifier.
         """
-        X, y = validate_data(self, _single_channel(X), y, dtype=np.float64, order="C")
+        X, y = validate_data(self, squeeze_channel(X), y, dtype=np.float64, order="C")
         check_classification_targets(y)
         self._check_params()
         self.classes_, y_index = np.unique(y, return_inverse=True)
@@ -134,7 +113,7 @@ class BaseAeonClassifier(ClassifierMixin, BaseEstimator):
 
     def _series(self, X):
         check_is_fitted(self)
-        X = validate_data(self, _single_channel(X), dtype=np.float64, order="C",
+        X = validate_data(self, squeeze_channel(X), dtype=np.float64, order="C",
                           reset=False)  # fmt: skip
         return self._to_aeon(X)
 
