@@ -2,7 +2,18 @@
 
 import sys
 
-__all__ = ["add_parsers"]
+__all__ = ["add_model_options", "add_parsers"]
+
+
+def add_model_options(p):
+    """The models whose results join the shots' messages (export and live)."""
+    p.add_argument("--ranging", metavar="MODEL",
+                   help="ranging model (pdm2 fit): adds /pdm2/range/oa, /us")
+    p.add_argument("--calibration", metavar="RIG_JSON",
+                   help="calibration (pdm2 calibrate): adds /pdm2/points and "
+                   "the turntable frame")  # fmt: skip
+    p.add_argument("--classifier", metavar="MODEL",
+                   help="material classifier (pdm2 classify): adds /pdm2/material")
 
 
 def _export(args):
@@ -31,11 +42,5 @@ def add_parsers(commands, parents):
     p.add_argument("scan", help="scan file (.h5)")
     p.add_argument("-o", "--output", required=True,
                    help="the bag folder to create")  # fmt: skip
-    p.add_argument("--ranging", metavar="MODEL",
-                   help="ranging model (pdm2 fit): adds /pdm2/range/oa, /us")
-    p.add_argument("--calibration", metavar="RIG_JSON",
-                   help="calibration (pdm2 calibrate): adds /pdm2/points and "
-                   "the turntable frame")  # fmt: skip
-    p.add_argument("--classifier", metavar="MODEL",
-                   help="material classifier (pdm2 classify): adds /pdm2/material")
+    add_model_options(p)
     p.set_defaults(run=_export)

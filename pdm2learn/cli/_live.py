@@ -4,6 +4,7 @@ import sys
 import time
 
 from pdm2learn.cli._args import positive, tcp_port
+from pdm2learn.cli._export import add_model_options
 
 __all__ = ["add_parsers"]
 
@@ -55,13 +56,7 @@ def add_parsers(commands, parents):
     p.add_argument("--port", type=tcp_port, default=8765, help="TCP port")
     p.add_argument("--host", default="127.0.0.1",
                    help="address to listen on (0.0.0.0: other machines too)")
-    p.add_argument("--ranging", metavar="MODEL",
-                   help="ranging model (pdm2 fit): adds /pdm2/range/oa, /us")
-    p.add_argument("--calibration", metavar="RIG_JSON",
-                   help="calibration (pdm2 calibrate): adds /pdm2/points and "
-                   "the turntable frame")  # fmt: skip
-    p.add_argument("--classifier", metavar="MODEL",
-                   help="material classifier (pdm2 classify): adds /pdm2/material")
+    add_model_options(p)
     p.add_argument("--interval", type=positive("s"), default=0.2,
                    help="seconds between looks at the file")  # fmt: skip
     p.add_argument("--no-wait", action="store_true",
