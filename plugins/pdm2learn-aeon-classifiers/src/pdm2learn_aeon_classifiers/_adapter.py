@@ -1,6 +1,7 @@
 """A scikit-learn classifier of waveforms that delegates to an aeon classifier."""
 
 import numbers
+from abc import ABCMeta, abstractmethod
 
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
@@ -25,7 +26,7 @@ def check_positive_int(value, name, minimum=1):
         )
 
 
-class BaseAeonClassifier(ClassifierMixin, BaseEstimator):
+class BaseAeonClassifier(ClassifierMixin, BaseEstimator, metaclass=ABCMeta):
     """Base of the plugins: a classifier of 2-D waveform arrays run by aeon.
 
     aeon's classifiers take ``(n_cases, n_channels, n_timepoints)`` arrays
@@ -61,9 +62,9 @@ class BaseAeonClassifier(ClassifierMixin, BaseEstimator):
         """Shortest series, in samples, that the algorithm accepts."""
         return 1
 
+    @abstractmethod
     def _make_estimator(self, seed, n_jobs):
         """The unfitted aeon classifier for these parameters."""
-        raise NotImplementedError
 
     def _to_aeon(self, X):
         """Validated ``(n, n_timepoints)`` records as aeon's one-channel array."""
