@@ -187,15 +187,20 @@ def _run(implementation, name, timeout, numba_cache, resamples=0):
             # after installing aeon/sktime (numba's cache=True otherwise keeps
             # the machine code of earlier runs in the package's __pycache__).
             env["NUMBA_CACHE_DIR"] = cache
-        try:
-            done = subprocess.run(command, capture_output=True, text=True,
-                                  timeout=timeout, check=False, env=env)  # fmt: skip
-        except subprocess.TimeoutExpired:
-            return {"error": f"timeout > {timeout} s"}
+        return run_worker(command, timeout, env)
+
+
+def run_worker(command, timeout, env=None):
+    """Run a worker process; its last JSON line, or ``{"error": ...}``."""
+    try:
+        done = subprocess.run(command, capture_output=True, text=True,
+                              timeout=timeout, check=False, env=env)  # fmt: skip
+    except subprocess.TimeoutExpired:
+        return {"error": f"timeout > {timeout:.0f} s"}
     lines = [line for line in done.stdout.splitlines() if line.startswith("{")]
     if done.returncode != 0 or not lines:
         last = (done.stderr.strip().splitlines() or ["no output"])[-1]
-        return {"error": last[:60]}
+        return {"error": last[:70]}
     return json.loads(lines[-1])
 
 

@@ -41,12 +41,11 @@ import inspect
 import json
 import pathlib
 import resource
-import subprocess
 import sys
 import time
 
 import numpy as np
-from bench_boss import resample
+from bench_boss import resample, run_worker
 
 MATERIAL_SETS = ("daily", "thickness", "challenging")
 # Name shown -> file stem in the package's data folder.
@@ -160,16 +159,7 @@ def _run(classifier, dataset, args):
     command = [sys.executable, __file__, "--worker", classifier, dataset,
                "--n-per-class", str(args.n_per_class),
                "--resamples", str(args.resamples)]  # fmt: skip
-    try:
-        done = subprocess.run(command, capture_output=True, text=True,
-                              timeout=args.timeout, check=False)  # fmt: skip
-    except subprocess.TimeoutExpired:
-        return {"error": f"timeout > {args.timeout:.0f} s"}
-    lines = [line for line in done.stdout.splitlines() if line.startswith("{")]
-    if done.returncode != 0 or not lines:
-        last = (done.stderr.strip().splitlines() or ["no output"])[-1]
-        return {"error": last[:70]}
-    return json.loads(lines[-1])
+    return run_worker(command, args.timeout)
 
 
 HEADER = (
